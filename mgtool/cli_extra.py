@@ -1,0 +1,1 @@
+"""Sub-commands beyond ``simulate`` register themselves here."""

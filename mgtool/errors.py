@@ -1,0 +1,36 @@
+"""Exceptions of mgtool.  Messages say what was wrong and what to change."""
+
+
+class MgtoolError(Exception):
+    """Base class of all mgtool errors."""
+
+
+class ParameterError(MgtoolError, ValueError):
+    """A parameter value, name or file is invalid (names the parameter, value, range)."""
+
+
+class ModelError(MgtoolError):
+    """A model description is inconsistent (unknown body, bad partition, ...)."""
+
+
+class OperatingPointError(MgtoolError, ValueError):
+    """No stable operating point exists for the given load."""
+
+
+class SolverError(MgtoolError, RuntimeError):
+    """Integration failed.  Carries where: time, mode and state."""
+
+    def __init__(self, message: str, t: float | None = None, mode=None, state=None):
+        where = ""
+        if t is not None:
+            where = f" at t = {t:.9g} s"
+        if mode is not None:
+            where += f" in mode {mode}"
+        super().__init__(message + where)
+        self.t = t
+        self.mode = mode
+        self.state = state
+
+
+class SearchError(MgtoolError, ValueError):
+    """A search (critical value, inversion) cannot proceed: no sign change, bad range, ..."""

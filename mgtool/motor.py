@@ -1,0 +1,90 @@
+"""Induction-motor torque-slip law (Eq. 4) and the operating point.
+
+Eq. (4) of the paper,
+
+    T_m = m_1/omega_s * U^2 (R_2/s) / ((R_1 + R_2/s)^2 + (X_1 + X_2)^2),
+
+is singular at synchronous speed (s = 0).  Multiplied through by ``s^2`` it
+reads
+
+    T_m = m_1/omega_s * U^2 R_2 s / ((R_1 s + R_2)^2 + (X_1 + X_2)^2 s^2),
+
+smooth at s = 0 and valid for s < 0 (generator side).  The stable motor branch
+is 0 < s < s_b with the breakdown slip s_b = R_2 / sqrt(R_1^2 + (X_1+X_2)^2).
+"""
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+from scipy.optimize import brentq
+
+from .errors import OperatingPointError
+
+
+def induction_torque(omega, m_1, omega_s, U, R_1, R_2, X_1, X_2):
+    """Electromagnetic torque (N m) at rotor speed ``omega`` (rad/s), Eq. (4)."""
+    s = (omega_s - omega) / omega_s
+    X = X_1 + X_2
+    return m_1 / omega_s * U**2 * R_2 * s / ((R_1 * s + R_2) ** 2 + X**2 * s**2)
+
+
+def breakdown_slip(R_1, R_2, X_1, X_2):
+    """Slip of the maximum torque (the end of the stable branch)."""
+    return R_2 / math.sqrt(R_1**2 + (X_1 + X_2) ** 2)
+
+
+def operating_speed(model, p) -> float:
+    """Reference speed ``w_ref`` (rad/s) at which the drive torques balance.
+
+    For a kinematic (speed-prescribed) body it is that speed.  Otherwise the
+    speed-reflected torque sum ``R(w) = sum_k g_k T_k(g_k w)`` is solved for a
+    root inside the stable speed ranges declared by the torque laws.
+    """
+    b = model.builder
+    pv = ca.DM(p.vector())
+    if b.reference_speed is not None:
+        return float(ca.evalf(ca.substitute(b.reference_speed, b._p, pv)))
+    w = ca.SX.sym("w")
+    R = ca.SX(0.0)
+    lo, hi = -math.inf, math.inf
+    for tq in model.torques:
+        g = model.ratio_expr[tq.body]
+        R += g * tq.torque(g * w)
+        if tq.stable_speed is not None:
+            a, c = tq.stable_speed()
+            a = float(ca.evalf(ca.substitute(a, b._p, pv))) / float(ca.evalf(ca.substitute(g, b._p, pv)))
+            c = float(ca.evalf(ca.substitute(c, b._p, pv))) / float(ca.evalf(ca.substitute(g, b._p, pv)))
+            lo, hi = max(lo, min(a, c)), min(hi, max(a, c))
+    if not math.isfinite(lo) or not math.isfinite(hi):
+        raise OperatingPointError(
+            f"model {model.name!r} declares no stable drive speed range; cannot find an operating point")
+    Rf = ca.Function("R", [w, b._p], [R])
+    r = lambda v: float(Rf(v, pv))
+    r_lo, r_hi = r(lo), r(hi)
+    if r_lo * r_hi > 0:
+        # report the load against what the drive can deliver on its stable branch
+        raise OperatingPointError(
+            f"no stable operating point: the reflected torque balance is {r_lo:.4g} N m at "
+            f"the breakdown speed {lo:.6g} rad/s and {r_hi:.4g} N m at {hi:.6g} rad/s; "
+            f"the load exceeds the motor's breakdown torque (reduce T_l or raise U_phase), "
+            f"or it drives the motor (T_l < 0)")
+    return brentq(r, lo, hi, xtol=1e-14, rtol=1e-15, maxiter=200)
+
+
+def motor_law(P):
+    """Torque law, stable range and outputs for a model's parameter symbols ``P``."""
+    args = (P["m_1"], P["omega_s"], P["U_phase"], P["R_1"], P["R_2"], P["X_1"], P["X_2"])
+
+    def torque(omega):
+        return induction_torque(omega, *args)
+
+    def stable():
+        s_b = P["R_2"] / ca.sqrt(P["R_1"] ** 2 + (P["X_1"] + P["X_2"]) ** 2)
+        return P["omega_s"] * (1 - s_b), P["omega_s"]
+
+    def outputs(omega):
+        return {"slip": (P["omega_s"] - omega) / P["omega_s"]}
+
+    return torque, stable, outputs
