@@ -34,6 +34,9 @@ from .errors import ModelError
 from .params import Parameter, ParameterSet
 
 DRIVE, SEPARATED, BACK = 1, 0, -1
+#: entries of the discrete state per mesh: tooth index, phase, contact, and a
+#: stiffness override (N/m; 0 = use the phase law) used by linearisation
+ND = 4
 CONTACT_NAMES = {DRIVE: "drive", SEPARATED: "separated", BACK: "back"}
 
 
@@ -235,9 +238,10 @@ class HybridModel:
     """A built model: CasADi equations, modes, guards and outputs.
 
     Discrete state ``d`` (a float vector): for each mesh ``[tooth, phase,
-    contact]`` with ``tooth`` the tooth-pass index n (the mesh position is
+    contact, k_fix]`` with ``tooth`` the tooth-pass index n (the mesh position is
     ``theta_a / pitch - n``), ``phase`` the index into the mesh's phases and
-    ``contact`` +1 (drive side), 0 (separated), -1 (back side).
+    ``contact`` +1 (drive side), 0 (separated), -1 (back side); ``k_fix`` > 0
+    replaces the mesh stiffness law by that constant (N/m), for linearisation.
     """
 
     def __init__(self, b: ModelBuilder):
@@ -258,7 +262,7 @@ class HybridModel:
         self.state_names = [f"phi_{nm}" for nm in self.free_bodies] + \
                            [f"phidot_{nm}" for nm in self.free_bodies]
         self.nx = 2 * n
-        self.nd = 3 * len(self.meshes)
+        self.nd = ND * len(self.meshes)
         self._t = ca.SX.sym("t")
         self._x = ca.SX.sym("x", self.nx)
         self._d = ca.SX.sym("d", max(self.nd, 1))
@@ -313,7 +317,7 @@ class HybridModel:
         self.guard_info = []  # (mesh index, kind of guard) per guard entry
         guards, markers = [], []
         for j, m in enumerate(self.meshes):
-            n_tooth, ph, ct = d[3 * j], d[3 * j + 1], d[3 * j + 2]
+            n_tooth, ph, ct, k_fix = d[ND * j], d[ND * j + 1], d[ND * j + 2], d[ND * j + 3]
             pitch = 2 * ca.pi / m.teeth
             pos = theta[m.a] / pitch - n_tooth  # mesh position in [0, 1)
             ks = ca.SX(0.0); start = ca.SX(0.0); end = ca.SX(0.0)
@@ -322,6 +326,7 @@ class HybridModel:
                 ks = ca.if_else(ph == i, lin, ks)
                 start = ca.if_else(ph == i, phs.start, start)
                 end = ca.if_else(ph == i, phs.end, end)
+            ks = ca.if_else(k_fix > 0, k_fix, ks)
             # Eq. (2): dead zone of half-width b/2 around the gear error
             dr = m.r_a * phi[m.a] - m.r_b * phi[m.b] - m.error  # frame-free
             drdot = m.r_a * phid[m.a] - m.r_b * phid[m.b]
@@ -435,8 +440,8 @@ class HybridModel:
     def mode_name(self, d) -> str:
         parts = []
         for j, m in enumerate(self.meshes):
-            parts.append(f"{m.name}:{m.phases[int(d[3*j+1])].name}/"
-                         f"{CONTACT_NAMES[int(d[3*j+2])]}")
+            parts.append(f"{m.name}:{m.phases[int(d[ND*j+1])].name}/"
+                         f"{CONTACT_NAMES[int(d[ND*j+2])]}")
         return ",".join(parts) or "single-mode"
 
     def active_guards(self, d):
@@ -445,22 +450,22 @@ class HybridModel:
         ``direction`` is +1 for a crossing from - to +, -1 for + to -."""
         act = []
         for j, m in enumerate(self.meshes):
-            n_t, ph, ct = int(d[3 * j]), int(d[3 * j + 1]), int(d[3 * j + 2])
+            n_t, ph, ct = int(d[ND * j]), int(d[ND * j + 1]), int(d[ND * j + 2])
             nph = len(m.phases)
             nd = list(d)
             if ph + 1 < nph:
-                nd[3 * j + 1] = ph + 1
+                nd[ND * j + 1] = ph + 1
             else:
-                nd[3 * j], nd[3 * j + 1] = n_t + 1, 0
+                nd[ND * j], nd[ND * j + 1] = n_t + 1, 0
             act.append((4 * j, +1, self._phase_kind(m, ph, +1), nd))
             nd = list(d)
             if ph > 0:
-                nd[3 * j + 1] = ph - 1
+                nd[ND * j + 1] = ph - 1
             else:
-                nd[3 * j], nd[3 * j + 1] = n_t - 1, nph - 1
+                nd[ND * j], nd[ND * j + 1] = n_t - 1, nph - 1
             act.append((4 * j + 1, -1, self._phase_kind(m, ph, -1), nd))
             def with_contact(c):
-                e = list(d); e[3 * j + 2] = c; return e
+                e = list(d); e[ND * j + 2] = c; return e
             if ct == DRIVE:
                 act.append((4 * j + 2, -1, f"{m.name}:separation", with_contact(SEPARATED)))
             elif ct == SEPARATED:
@@ -489,7 +494,7 @@ class HybridModel:
         """The discrete state consistent with the continuous state ``x0``."""
         d = np.zeros(max(self.nd, 1))
         for j, m in enumerate(self.meshes):
-            d[3 * j + 2] = DRIVE
+            d[ND * j + 2] = DRIVE
         if not self.meshes:
             return d
         # tooth and phase from the mesh position; contact from the flank guards
@@ -497,18 +502,18 @@ class HybridModel:
             y = self.eval_outputs(t0, x0, p, d, w_ref)
             for j, m in enumerate(self.meshes):
                 pos = y[f"{m.name}_position"]
-                d[3 * j] += np.floor(pos)
+                d[ND * j] += np.floor(pos)
                 pos -= np.floor(pos)
                 ends = [float(ca.DM(ca.evalf(ca.substitute(ph.end, self._p, ca.DM(p.vector())))))
                         for ph in m.phases]
-                d[3 * j + 1] = int(np.searchsorted(ends, pos, side="right"))
+                d[ND * j + 1] = int(np.searchsorted(ends, pos, side="right"))
                 g = self.eval_guards(t0, x0, p, d, w_ref)[0]
                 if g[4 * j + 2] > 0:
-                    d[3 * j + 2] = DRIVE
+                    d[ND * j + 2] = DRIVE
                 elif g[4 * j + 3] < 0:
-                    d[3 * j + 2] = BACK
+                    d[ND * j + 2] = BACK
                 else:
-                    d[3 * j + 2] = SEPARATED
+                    d[ND * j + 2] = SEPARATED
         return d
 
     def eval_outputs(self, t, x, p, d, w_ref) -> dict[str, float]:

@@ -30,6 +30,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from .errors import SolverError, MgtoolError
+from .model import BACK, DRIVE, ND
 from .motor import operating_speed
 from .params import ParameterSet
 
@@ -441,7 +442,6 @@ def static_equilibrium(model, p: ParameterSet, w_ref: float, t0: float = 0.0):
     at angle 0 (so the motion starts at the start of a mesh cycle).  Meshes
     are taken in drive-side contact, or back-side contact when the static
     load reverses."""
-    from .model import DRIVE, BACK
     n = model.nx // 2
     free = model.free_bodies
     kin = model.builder.reference_speed is not None
@@ -451,7 +451,7 @@ def static_equilibrium(model, p: ParameterSet, w_ref: float, t0: float = 0.0):
     x = np.zeros(model.nx)
     d = model.initial_mode(x, p, t0, w_ref)
     for contact in (DRIVE, BACK):
-        d[2::3] = contact
+        d[2::ND] = contact
 
         def full(q):
             xx = x.copy(); xx[unknown] = q
@@ -470,7 +470,7 @@ def static_equilibrium(model, p: ParameterSet, w_ref: float, t0: float = 0.0):
                 break
             q = q - np.linalg.solve(jac(q), r)
         xx = full(q)
-        if np.all(model.initial_mode(xx, p, t0, w_ref)[2::3] == contact):
+        if np.all(model.initial_mode(xx, p, t0, w_ref)[2::ND] == contact):
             resid = np.max(np.abs(acc(q))) if len(q) else 0.0
             if resid > 1e-6:
                 raise SolverError(f"static equilibrium not found; residual acceleration {resid:.3g} rad/s^2",
@@ -512,7 +512,7 @@ class SteadyState:
         """Mesh-force statistics (N) and separation over the analysed cycles."""
         sol = self.solution
         F = sol[f"{mesh}_force"]
-        c = sol.d[:, 3 * [m.name for m in sol._model.meshes].index(mesh) + 2]
+        c = sol.d[:, ND * [m.name for m in sol._model.meshes].index(mesh) + 2]
         return {"min": float(F.min()), "max": float(F.max()),
                 "mean": self.means[f"{mesh}_force"],
                 "rms": math.sqrt(self.means[f"{mesh}_force_squared"]),
