@@ -1,0 +1,327 @@
+"""Leakage-free line spectrum of the steady mesh force.
+
+Method.  The analysed cycles of :func:`mgtool.simulate.steady_state` run
+from one Poincare section (start of a mesh cycle) to another, so they span
+exactly ``K = analyse_periods * k_periodic`` mesh periods of the *actual*
+motion (``ss.period``; the mean speed may differ from the linearised
+reference speed by a few ppm, which this choice absorbs).  The states are
+resampled on ``N = K * points_per_period`` equally spaced times over that
+span (endpoint excluded) and the mesh force is evaluated there with the
+model's compiled output function; the DFT of these samples has its lines at
+``j / (K T)``, so every harmonic ``n f_m`` of the mesh frequency falls on bin
+``n K`` exactly and a period-k motion shows its sub-harmonics on the bins in
+between: no window, no leakage.
+
+Resampling.  The solution's samples contain every grid point (spacing at
+most ``T / points_per_period`` of the solver) and both sides of every mode
+change.  Between two consecutive distinct sample times the mode is constant
+and the motion smooth, so the states are interpolated there by the quintic
+Hermite polynomial in the two end values and the exact first and second
+time derivatives of the flow (the model's ODE and its CasADi total
+derivative).  Its error is of order ``(w h)^6 / 46080`` relative, below
+``1e-9`` for the paper model; the test suite checks it against a
+re-integration with :meth:`mgtool.simulate.Simulator.run`.  The mesh force
+itself is never interpolated (it jumps at contact changes).
+
+Amplitudes are single-sided: a component ``a cos(2 pi n f_m t + phi)`` has
+amplitude ``a`` (N); the line at 0 Hz is the mean.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from .errors import MgtoolError, ParameterError
+
+
+# ------------------------------------------------------------------ generic DFT
+@dataclass(frozen=True)
+class Spectrum:
+    """Line spectrum of a signal sampled uniformly over whole periods.
+
+    Attributes
+    ----------
+    period : float
+        Fundamental period ``T`` (s) (one mesh period for the mesh force).
+    n_periods : int
+        Whole periods ``K`` spanned by the samples.
+    t : ndarray
+        Sample times (s), ``t0 + i K T / N``, ``i = 0 .. N-1``.
+    signal : ndarray
+        Samples (N for the mesh force).
+    freqs : ndarray
+        Line frequencies ``j / (K T)`` (Hz), ``j = 0 .. N/2``.
+    amplitudes : ndarray
+        Single-sided amplitudes (signal unit); ``amplitudes[0]`` is the mean.
+    phases : ndarray
+        Phases (rad) of the cosine components, relative to ``t[0]``.
+    """
+    period: float
+    n_periods: int
+    t: np.ndarray
+    signal: np.ndarray
+    freqs: np.ndarray
+    amplitudes: np.ndarray
+    phases: np.ndarray
+
+    @property
+    def f_base(self) -> float:
+        """Fundamental frequency ``1 / T`` (Hz)."""
+        return 1.0 / self.period
+
+    @property
+    def mean(self) -> float:
+        return float(self.amplitudes[0])
+
+    @property
+    def n_max(self) -> int:
+        """Highest harmonic order below the Nyquist frequency."""
+        return (len(self.freqs) - 1) // self.n_periods
+
+    def harmonics(self, n_max: int | None = None) -> np.ndarray:
+        """Amplitudes at ``n / T`` for ``n = 1 .. n_max`` (signal unit)."""
+        n_max = self.n_max if n_max is None else int(n_max)
+        if not 1 <= n_max <= self.n_max:
+            raise ParameterError(f"harmonic order {n_max} is out of range 1..{self.n_max} "
+                                 f"(raise points_per_period for more)")
+        return self.amplitudes[self.n_periods * np.arange(1, n_max + 1)]
+
+    def dominant(self, n_max: int | None = None) -> int:
+        """Order ``n`` of the largest harmonic ``n / T`` (n >= 1)."""
+        return int(np.argmax(self.harmonics(n_max))) + 1
+
+    def ac_energy(self) -> float:
+        """Mean square of the fluctuation, ``sum_j>0 A_j^2 / 2`` (signal unit^2)."""
+        a = self.amplitudes[1:].copy()
+        if len(self.signal) % 2 == 0:
+            a[-1] *= math.sqrt(2.0)  # the Nyquist line is not doubled
+        return float(np.sum(a ** 2) / 2)
+
+    def subharmonic_share(self) -> float:
+        """Share of the fluctuation energy on lines that are not harmonics of
+        ``1/T`` (sub-harmonics of a period-k motion)."""
+        e = self.ac_energy()
+        if e == 0:
+            return 0.0
+        h = self.harmonics()
+        return float(max(0.0, 1.0 - np.sum(h ** 2 / 2) / e))
+
+
+def line_spectrum(y, period: float, n_periods: int, t0: float = 0.0) -> Spectrum:
+    """Spectrum of ``N`` uniform samples ``y`` spanning ``n_periods`` periods.
+
+    Parameters
+    ----------
+    y : array_like, shape (N,)
+        Samples at ``t0 + i n_periods period / N``, ``i = 0 .. N-1`` (the
+        endpoint excluded).
+    period : float
+        Fundamental period (s).
+    n_periods : int
+        Whole number of periods in the span.
+    t0 : float
+        Time of the first sample (s).
+
+    Returns
+    -------
+    Spectrum
+    """
+    y = np.asarray(y, float)
+    N = y.size
+    if int(n_periods) != n_periods or n_periods < 1:
+        raise ParameterError(f"n_periods = {n_periods} must be a whole number >= 1")
+    if N < 4 * n_periods:
+        raise ParameterError(f"{N} samples over {n_periods} periods are too few (need >= 4 per period)")
+    if not period > 0:
+        raise ParameterError(f"period {period} s must be positive")
+    c = np.fft.rfft(y) / N
+    amp = np.abs(c) * 2.0
+    amp[0] = c[0].real
+    if N % 2 == 0:
+        amp[-1] = np.abs(c[-1])
+    span = n_periods * period
+    freqs = np.arange(c.size) / span
+    t = t0 + np.arange(N) * span / N
+    for a in (t, y, freqs, amp):
+        a.setflags(write=False)
+    ph = np.angle(c)
+    ph.setflags(write=False)
+    return Spectrum(float(period), int(n_periods), t, y, freqs, amp, ph)
+
+
+# ------------------------------------------------------------------ resampling
+@lru_cache(maxsize=None)
+def _flow_derivatives(model):
+    """Compiled ``(t, x, p, d, w) -> [xdot; xddot]`` of a model (cached per model)."""
+    s = model.sym
+    ode = ca.vertcat(*[s.phidot[b] for b in model.free_bodies], *[s.alpha[b] for b in model.free_bodies])
+    return model.output_function({"xdot": ode, "xddot": model.total_derivative(ode)})
+
+
+def _quintic(s):
+    s2, s3 = s * s, s * s * s
+    s4, s5 = s3 * s, s3 * s2
+    return (1 - 10 * s3 + 15 * s4 - 6 * s5, s - 6 * s3 + 8 * s4 - 3 * s5,
+            0.5 * (s2 - 3 * s3 + 3 * s4 - s5), 10 * s3 - 15 * s4 + 6 * s5,
+            -4 * s3 + 7 * s4 - 3 * s5, 0.5 * (s3 - 2 * s4 + s5))
+
+
+def resample(solution, times, outputs=("mesh_force",)) -> dict[str, np.ndarray]:
+    """States and named outputs of a solution at arbitrary times.
+
+    Parameters
+    ----------
+    solution : mgtool.simulate.Solution
+        Its samples must include both sides of every mode change (as
+        :meth:`Simulator.run` records them).
+    times : array_like
+        Times (s) in ``[solution.t[0], solution.t[-1]]``.
+    outputs : sequence of str
+        Output names of the model.
+
+    Returns
+    -------
+    dict
+        ``"x"`` (shape ``(len(times), nx)``), ``"d"`` and one array per output.
+    """
+    m = solution._model
+    T, X, D = solution.t, solution.x, solution.d
+    tu = np.asarray(times, float)
+    if tu.size == 0:
+        raise ParameterError("no times to resample at")
+    if tu.min() < T[0] or tu.max() > T[-1]:
+        raise ParameterError(f"times outside the solution's span [{T[0]:.9g}, {T[-1]:.9g}] s")
+    missing = [o for o in outputs if o not in m.output_names]
+    if missing:
+        raise ParameterError(f"unknown output(s) {missing}; available: {m.output_names}")
+    pv = solution.params.vector()
+    F = _flow_derivatives(m).map(len(T))
+    Y = np.array(F(T[None, :], X.T, pv, D.T, solution.w_ref))
+    nx = m.nx
+    D1, D2 = Y[:nx], Y[nx:]
+    j = np.searchsorted(T, tu, side="right") - 1
+    j = np.clip(j, 0, len(T) - 2)
+    # the right end of the span belongs to the last interval of positive length
+    while np.any(T[j + 1] == T[j]):
+        k = T[j + 1] == T[j]
+        j[k] -= 1
+    if np.any(np.any(D[j] != D[j + 1], axis=1)):
+        raise MgtoolError("resample: a mode change between two samples is not recorded "
+                          "(the solution must be recorded with record=True)")
+    h = T[j + 1] - T[j]
+    b = _quintic((tu - T[j]) / h)
+    Xa, Xb = X[j].T, X[j + 1].T
+    xs = (b[0] * Xa + b[1] * h * D1[:, j] + b[2] * h * h * D2[:, j]
+          + b[3] * Xb + b[4] * h * D1[:, j + 1] + b[5] * h * h * D2[:, j + 1]).T
+    out = {"x": xs, "d": D[j]}
+    if outputs:
+        G = m.f_out.map(len(tu))
+        V = np.array(G(tu[None, :], xs.T, pv, D[j].T, solution.w_ref))
+        for o in outputs:
+            out[o] = V[m.output_names.index(o)]
+    return out
+
+
+def mesh_force_spectrum(model, ss, points_per_period: int = 512, mesh: int = 0) -> Spectrum:
+    """Spectrum of the steady mesh force over the analysed cycles of ``ss``.
+
+    Parameters
+    ----------
+    model : HybridModel
+    ss : mgtool.simulate.SteadyState
+        Its analysed cycles set ``K`` (``analyse_periods * k_periodic``).
+    points_per_period : int
+        Uniform samples per mesh period (harmonics up to half of it).
+    mesh : int
+        Mesh index.
+
+    Returns
+    -------
+    Spectrum
+        With ``period = ss.period`` (one mesh period, s).
+    """
+    if int(points_per_period) != points_per_period or points_per_period < 8:
+        raise ParameterError(f"points_per_period = {points_per_period} must be a whole number >= 8")
+    sol = ss.solution
+    T = ss.period
+    span = sol.t[-1] - sol.t[0]
+    K = int(round(span / T))
+    if K < 1 or abs(span - K * T) > 1e-9 * span:
+        raise MgtoolError(f"the analysed span {span:.9g} s is not a whole number of mesh periods {T:.9g} s")
+    N = K * int(points_per_period)
+    tu = sol.t[0] + np.arange(N) * (span / N)
+    name = f"{model.meshes[mesh].name}_force"
+    y = resample(sol, tu, (name,))[name]
+    return line_spectrum(y, span / K, K, float(sol.t[0]))
+
+
+# ------------------------------------------------------------------ classification
+def classify(spec: Spectrum, n_max: int = 20, share: float = 0.5) -> dict:
+    """Where the fluctuation energy of a spectrum sits.
+
+    ``concentrated`` when the dominant harmonic ``n`` alone holds at least
+    ``share`` of the fluctuation energy (all lines above 0 Hz), ``around``
+    when the band ``n-1 .. n+1`` does, ``spread`` otherwise.  ``share`` 0.5
+    (a majority) is a definition, not fitted to the paper.
+
+    Returns
+    -------
+    dict
+        ``kind``, ``dominant`` (order), ``dominant_share``, ``band_share``,
+        ``subharmonic_share``, ``label`` (a short text).
+    """
+    h = spec.harmonics(min(n_max, spec.n_max))
+    e = spec.ac_energy()
+    if e == 0:
+        return {"kind": "constant", "dominant": None, "dominant_share": 0.0, "band_share": 0.0,
+                "subharmonic_share": 0.0, "label": "no fluctuation"}
+    n = int(np.argmax(h)) + 1
+    en = h ** 2 / 2
+    s_dom = float(en[n - 1] / e)
+    band = float(np.sum(en[max(n - 2, 0):n + 1]) / e)
+    if s_dom >= share:
+        kind, label = "concentrated", f"concentrated at {n} f_m"
+    elif band >= share:
+        kind, label = "around", f"mainly around {n} f_m (orders {max(n - 1, 1)}-{n + 1})"
+    else:
+        kind, label = "spread", f"spread over the harmonics (largest {n} f_m)"
+    return {"kind": kind, "dominant": n, "dominant_share": s_dom, "band_share": band,
+            "subharmonic_share": spec.subharmonic_share(), "label": label}
+
+
+# ------------------------------------------------------------------ plot
+def plot_spectrum(spec: Spectrum, path, title: str | None = None, n_show: int = 12,
+                  unit: str = "N", quantity: str = "mesh force") -> None:
+    """Time signal (a) and line spectrum (b) with the harmonics ``n f_m`` labelled."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    n_show = min(n_show, spec.n_max)
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4.0))
+    ax[0].plot((spec.t - spec.t[0]) * 1e3, spec.signal, lw=0.9)
+    ax[0].axhline(0, color="k", lw=0.5)
+    ax[0].set_xlabel("t - t_0 [ms]")
+    ax[0].set_ylabel(f"{quantity} [{unit}]")
+    ax[0].set_title("(a) time domain", fontsize=9)
+    jmax = spec.n_periods * (n_show + 1)
+    f = spec.freqs[1:jmax]
+    a = spec.amplitudes[1:jmax]
+    ax[1].vlines(f, 0, a, lw=1.2, color="C1")
+    hn = spec.harmonics(n_show)
+    for n in range(1, n_show + 1):
+        ax[1].annotate(f"{n}f$_m$", (n * spec.f_base, hn[n - 1]), textcoords="offset points",
+                       xytext=(0, 3), ha="center", fontsize=7)
+    ax[1].set_xlabel("frequency [Hz]")
+    ax[1].set_ylabel(f"amplitude [{unit}]")
+    ax[1].set_title(f"(b) frequency domain, f_m = {spec.f_base:.2f} Hz, mean {spec.mean:.4g} {unit}",
+                    fontsize=9)
+    ax[1].set_ylim(0, 1.12 * max(float(a.max()), 1e-300))
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
