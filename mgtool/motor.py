@@ -69,8 +69,43 @@ def operating_speed(model, p) -> float:
             f"no stable operating point: the reflected torque balance is {r_lo:.4g} N m at "
             f"the breakdown speed {lo:.6g} rad/s and {r_hi:.4g} N m at {hi:.6g} rad/s; "
             f"the load exceeds the motor's breakdown torque (reduce T_l or raise U_phase), "
-            f"or it drives the motor (T_l < 0)")
+            f"or it drives the motor (T_l < 0)" + _load_ranges(model, w, R, lo, hi, p))
     return brentq(r, lo, hi, xtol=1e-14, rtol=1e-15, maxiter=200)
+
+
+def _load_ranges(model, w, R, lo, hi, p) -> str:
+    """For each parameter of the load laws themselves (torque laws without a
+    stable range; not the ratios) on which the torque balance depends
+    linearly: its value and the range in which a stable operating point
+    exists (for the error message)."""
+    b = model.builder
+    pv = ca.DM(p.vector())
+    loads = [tq for tq in model.torques if tq.stable_speed is None]
+    parts = []
+    for i, spec in enumerate(model.parameters):
+        Pi = b._p[i]
+        if not any(ca.depends_on(tq.torque(w), Pi) for tq in loads):
+            continue
+        dR = ca.jacobian(R, Pi)
+        if ca.depends_on(dR, Pi):
+            continue  # nonlinear in the parameter: no closed-form range
+        F = ca.Function("Rd", [w, b._p], [R, dR])
+        # a stable operating point needs R(lo) >= 0 >= R(hi) (torque falls with speed)
+        ends = []
+        for ww, want in ((lo, +1), (hi, -1)):
+            rv, dv = (float(v) for v in F(ww, pv))
+            ends.append((p[spec.name] - rv / dv, want * dv) if dv != 0 else None)
+        if None in ends:
+            continue
+        big = max(abs(v) for v, _ in ends)
+        ends = [(0.0 if abs(v) < 1e-12 * big else v, s) for v, s in ends]
+        lower = [v for v, s in ends if s > 0]
+        upper = [v for v, s in ends if s < 0]
+        lo_t = f"{max(lower):.6g}" if lower else "-inf"
+        hi_t = f"{min(upper):.6g}" if upper else "inf"
+        parts.append(f"{spec.name} = {p[spec.name]:g} {spec.unit} (a stable operating point "
+                     f"needs {spec.name} in [{lo_t}, {hi_t}] {spec.unit})")
+    return ("; " + "; ".join(parts)) if parts else ""
 
 
 def motor_law(P):

@@ -49,19 +49,23 @@ class Parameter:
     integer: bool = False
 
     def range_text(self) -> str:
-        lo = "(" if self.lower_open else "["
-        hi = ")" if self.upper_open else "]"
+        lo = "(" if self.lower_open or self.lower == -math.inf else "["
+        hi = ")" if self.upper_open or self.upper == math.inf else "]"
         return f"{lo}{self.lower:g}, {self.upper:g}{hi} {self.unit}"
 
     def check(self, value: object) -> float:
         """Return ``value`` as float or raise :class:`ParameterError`."""
+        if isinstance(value, bool):  # TOML true/false would pass float()
+            raise ParameterError(
+                f"parameter {self.name!r}: value {value!r} is a boolean, not a number; "
+                f"allowed range {self.range_text()}")
         try:
             v = float(value)  # type: ignore[arg-type]
         except (TypeError, ValueError):
             raise ParameterError(
                 f"parameter {self.name!r}: value {value!r} is not a number; "
                 f"allowed range {self.range_text()}") from None
-        bad = (math.isnan(v)
+        bad = (not math.isfinite(v)
                or v < self.lower or v > self.upper
                or (self.lower_open and v == self.lower)
                or (self.upper_open and v == self.upper))
@@ -113,6 +117,12 @@ class ParameterSet(Mapping[str, float]):
         except KeyError:
             raise ParameterError(
                 f"unknown parameter {key!r}; known parameters: {', '.join(self._values)}") from None
+
+    def __contains__(self, key: object) -> bool:
+        return key in self._values
+
+    def get(self, key: str, default=None):
+        return self._values.get(key, default)
 
     def __getattr__(self, key: str) -> float:
         if key.startswith("_"):
