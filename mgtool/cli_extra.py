@@ -1,1 +1,2 @@
 """Sub-commands beyond ``simulate`` register themselves here."""
+from . import cli_modal  # noqa: F401

@@ -384,19 +384,20 @@ def modal_analysis(model_or_lin, p: ParameterSet | None = None, stiffness: str |
     cplx = [i for i in range(2 * n) if ev[i].imag > 1e-12 * top]
     real = [i for i in range(2 * n) if abs(ev[i].imag) <= 1e-12 * top]
     groups = {i: [] for i in range(n)}
-    # complex pairs: one column per undamped mode; real roots: two per mode
-    cand = [(i, "c") for i in cplx] + [(i, "r") for i in real]
-    cols = list(range(n)) + list(range(n))
-    cost = np.zeros((len(cand), len(cols)))
-    for a, (i, kind) in enumerate(cand):
-        shp = EV[:n, i]
-        for b, c in enumerate(cols):
-            cost[a, b] = -_mac(shp, V[:, c])
-            if kind == "c" and b >= n:
-                cost[a, b] += 10.0  # a complex pair takes a whole mode
-    rows, cidx = linear_sum_assignment(cost)
-    for r, c in zip(rows, cidx):
-        groups[cols[c]].append(ev[cand[r][0]])
+    # complex pairs first, one undamped mode each; then the real roots, two
+    # per remaining mode; both by maximum total MAC (Hungarian assignment)
+    taken = set()
+    if cplx:
+        cost = np.array([[-_mac(EV[:n, i], V[:, c]) for c in range(n)] for i in cplx])
+        for r, c in zip(*linear_sum_assignment(cost)):
+            groups[int(c)].append(ev[cplx[r]])
+            taken.add(int(c))
+    free = [c for c in range(n) if c not in taken]
+    if real and free:
+        cols = free + free
+        cost = np.array([[-_mac(EV[:n, i], V[:, c]) for c in cols] for i in real])
+        for r, c in zip(*linear_sum_assignment(cost)):
+            groups[cols[c]].append(ev[real[r]])
     modes = []
     for i in range(n):
         g = groups[i]

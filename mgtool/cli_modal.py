@@ -1,0 +1,181 @@
+"""Sub-commands ``mgtool modal`` and ``mgtool spectrum``.
+
+``mgtool modal`` linearises the model at the operating point with the mesh
+stiffness frozen (``--stiffness single|mean|paper_mean|double|VALUE``) and
+reports the modes; with ``--target-frequency`` it solves for the value of
+``--param`` (default ``J_l``) at which mode ``--mode`` (default 2, the rigid
+body being mode 1) has that frequency, for each stiffness level.
+
+``mgtool spectrum`` computes the steady state and the leakage-free line
+spectrum of the mesh force over whole mesh periods.
+"""
+from __future__ import annotations
+
+import math
+
+from .cli import register
+from .errors import ParameterError
+
+MODAL_UNITS = {
+    "modes.frequency": "Hz (undamped natural frequency)",
+    "modes.damped_frequency": "Hz (imaginary part of the eigenvalue / 2 pi; 0 if overdamped)",
+    "modes.damping_ratio": "1 (null for a rigid-body mode)",
+    "modes.shape": "rad / sqrt(kg m^2) (mass-normalised, co-rotating angles of the free bodies)",
+    "modes.eigenvalues": "1/s, [real, imaginary] of the state-matrix eigenvalues of the mode",
+    "stiffness": "N/m (constant mesh stiffness, per mesh)",
+    "matrices.M": "kg m^2", "matrices.C": "N m s/rad", "matrices.K": "N m/rad",
+    "operating_point.w_ref": "rad/s",
+    "inversion.*.value": "unit of the parameter (param_units)",
+    "inversion.*.frequencies": "Hz (undamped, all modes, at the solved value)",
+    "inversion.target_frequency": "Hz",
+}
+
+SPECTRUM_UNITS = {
+    "f_mesh": "Hz (1 / period of the actual steady motion)",
+    "period": "s", "mean": "N", "fluctuation": "N (max - min of the mesh force)",
+    "harmonics.frequency": "Hz", "harmonics.amplitude": "N (single-sided)",
+    "harmonics.phase": "rad (cosine phase at t_start)", "t_start": "s",
+    "mesh_force.min": "N", "mesh_force.max": "N", "mesh_force.rms": "N",
+}
+
+
+def _label(spec):
+    from .modal import parse_stiffness
+    s = parse_stiffness(spec)
+    return s if isinstance(s, str) else "value"
+
+
+def _modal_dict(model, p, res):
+    lin = res.linearisation
+    return {
+        "operating_point": {"w_ref": lin.w_ref},
+        "stiffness": list(lin.stiffness),
+        "bodies": list(lin.bodies),
+        "modes": [md.as_dict(lin.bodies) for md in res.modes],
+        "matrices": {"M": lin.M, "C": lin.C, "K": lin.K},
+        "stiffness_asymmetry": lin.asymmetry,
+    }
+
+
+def cmd_modal(args):
+    from . import __version__
+    from .cli import _setup
+    from .modal import (STIFFNESS_KEYWORDS, invert_parameter, modal_analysis, parse_stiffness,
+                        plot_mode_shapes, stiffness_levels)
+    from .report import write_json
+    model, p, _ = _setup(args)
+    data = {"mgtool_version": __version__, "model": model.name, "units": MODAL_UNITS,
+            "params": dict(p), "param_units": {k: p.specs[k].unit for k in p}}
+    if model.meshes:
+        data["stiffness_levels"] = stiffness_levels(model, p)
+    if args.target_frequency is None:
+        spec = "mean" if args.stiffness is None else args.stiffness
+        res = modal_analysis(model, p, parse_stiffness(spec))
+        data["stiffness_spec"] = spec
+        data.update(_modal_dict(model, p, res))
+        ks = ", ".join(f"{k:.6g}" for k in res.linearisation.stiffness)
+        print(f"model {model.name}: mesh stiffness {spec} = {ks} N/m")
+        for md in res.modes:
+            z = "-" if math.isnan(md.damping_ratio) else f"{md.damping_ratio:.4g}"
+            kind = "  (rigid body)" if md.rigid else ""
+            print(f"  mode {md.number}: f = {md.frequency:.6g} Hz, damped {md.damped_frequency:.6g} Hz, "
+                  f"zeta = {z}{kind}")
+        if args.plot:
+            plot_mode_shapes(res, args.plot, f"{model.name}: mode shapes, stiffness {spec}")
+            print(f"plot written to {args.plot}")
+    else:
+        specs = STIFFNESS_KEYWORDS if args.stiffness is None else (args.stiffness,)
+        bounds = tuple(args.bounds) if args.bounds else None
+        inv = {}
+        unit = p.unit(args.param)
+        print(f"model {model.name}: {args.param} for mode {args.mode} at {args.target_frequency:g} Hz")
+        for spec in specs:
+            r = invert_parameter(model, p, args.target_frequency, args.mode, args.param,
+                                 parse_stiffness(spec), bounds)
+            q = p.replace(**{args.param: r.value})
+            freqs = modal_analysis(model, q, r.stiffness).frequencies
+            inv[_label(spec)] = {
+                "value": r.value, "roots": list(r.roots), "stiffness": r.stiffness,
+                "frequency": r.frequency, "frequencies": list(freqs), "bounds": list(r.bounds)}
+            print(f"  {spec:>10s} (k = {r.stiffness:.6g} N/m): {args.param} = {r.value:.6g} {unit}; "
+                  f"frequencies {', '.join(f'{f:.5g}' for f in freqs)} Hz")
+        data["inversion"] = {"param": args.param, "mode": args.mode,
+                             "target_frequency": args.target_frequency, **inv}
+    if args.json:
+        write_json(data, args.json)
+    return 0
+
+
+def cmd_spectrum(args):
+    from . import __version__
+    from .cli import _setup
+    from .report import write_json
+    from .simulate import steady_state
+    from .spectrum import classify, mesh_force_spectrum, plot_spectrum
+    model, p, opts = _setup(args)
+    if args.cycles < 1:
+        raise ParameterError(f"--cycles {args.cycles} must be >= 1")
+    if args.points_per_period < 8:
+        raise ParameterError(f"--points-per-period {args.points_per_period} must be >= 8")
+    ss = steady_state(model, p, opts, analyse_periods=args.cycles)
+    sp = mesh_force_spectrum(model, ss, args.points_per_period)
+    nh = min(args.harmonics, sp.n_max)
+    if nh < 1:
+        raise ParameterError(f"--harmonics {args.harmonics} must be >= 1")
+    cl = classify(sp, nh)
+    summ = ss.summary(model.meshes[0].name)
+    h = sp.harmonics(nh)
+    K = sp.n_periods
+    data = {
+        "mgtool_version": __version__, "model": model.name, "units": SPECTRUM_UNITS,
+        "params": dict(p), "param_units": {k: p.specs[k].unit for k in p},
+        "steady_state": {"periodic": ss.periodic, "message": ss.solution.message,
+                         "mesh_cycles_per_period": ss.k_periodic},
+        "f_mesh": sp.f_base, "period": sp.period, "n_periods": K, "t_start": float(sp.t[0]),
+        "samples": len(sp.signal), "mean": sp.mean,
+        "mesh_force": {k: summ[k] for k in ("min", "max", "rms")},
+        "fluctuation": summ["max"] - summ["min"], "separation": summ["separation"],
+        "harmonics": [{"order": n, "frequency": n * sp.f_base, "amplitude": float(h[n - 1]),
+                       "phase": float(sp.phases[n * K])} for n in range(1, nh + 1)],
+        "dominant": cl["dominant"], "classification": cl,
+    }
+    print(f"model {model.name}: steady state {ss.solution.message}")
+    print(f"mesh force over {K} mesh period(s) of {sp.period:.9g} s (f_m = {sp.f_base:.6g} Hz): "
+          f"mean {sp.mean:.6g} N, fluctuation {data['fluctuation']:.6g} N, "
+          f"separation: {'yes' if summ['separation'] else 'no'}")
+    print("  " + "  ".join(f"{n}f_m:{h[n - 1]:.4g}" for n in range(1, min(nh, 10) + 1)) + "  [N]")
+    print(f"dominant harmonic {cl['dominant']} f_m; {cl['label']} "
+          f"(share {cl['dominant_share']:.3f}, band {cl['band_share']:.3f})")
+    if args.json:
+        write_json(data, args.json)
+    if args.plot:
+        what = f"J_l = {p['J_l']:.4g} kg m^2" if "J_l" in p.specs else "mesh force"
+        plot_spectrum(sp, args.plot, f"{model.name}: {what}")
+        print(f"plot written to {args.plot}")
+    return 0 if ss.periodic else 1
+
+
+@register
+def add(sub, common):
+    sp = sub.add_parser("modal", help="natural frequencies, damping, mode shapes; parameter for a target frequency")
+    common(sp)
+    sp.add_argument("--stiffness", default=None,
+                    help="mesh stiffness: single, mean (exact average, the default), paper_mean, double, "
+                         "or a value in N/m; with --target-frequency default all four keywords")
+    sp.add_argument("--plot", metavar="PATH.png", help="mode-shape plot")
+    sp.add_argument("--target-frequency", type=float, metavar="HZ",
+                    help="solve for --param such that mode --mode has this frequency")
+    sp.add_argument("--mode", type=int, default=2,
+                    help="mode number, rigid-body mode (0 Hz) = 1 as in the paper (default 2)")
+    sp.add_argument("--param", default="J_l", help="parameter to solve for (default J_l)")
+    sp.add_argument("--bounds", type=float, nargs=2, metavar=("LO", "HI"),
+                    help="search range of --param (default 4 decades either side of its value)")
+    sp.set_defaults(func=cmd_modal)
+    sp = sub.add_parser("spectrum", help="line spectrum of the steady mesh force over whole mesh periods")
+    common(sp)
+    sp.add_argument("--plot", metavar="PATH.png", help="mesh force in time and frequency domain")
+    sp.add_argument("--cycles", type=int, default=4, help="mesh cycles analysed (default 4)")
+    sp.add_argument("--points-per-period", type=int, default=512,
+                    help="uniform samples per mesh period (default 512)")
+    sp.add_argument("--harmonics", type=int, default=20, help="harmonics reported (default 20)")
+    sp.set_defaults(func=cmd_spectrum)
