@@ -35,6 +35,7 @@ SPECTRUM_UNITS = {
     "period": "s", "mean": "N", "fluctuation": "N (max - min of the mesh force)",
     "harmonics.frequency": "Hz", "harmonics.amplitude": "N (single-sided)",
     "harmonics.phase": "rad (cosine phase at t_start)", "t_start": "s",
+    "classification.*_share": "1 (share of the fluctuation energy, lines up to 64 f_m or --harmonics)",
     "mesh_force.min": "N", "mesh_force.max": "N", "mesh_force.rms": "N",
 }
 
@@ -117,11 +118,12 @@ def cmd_spectrum(args):
         raise ParameterError(f"--cycles {args.cycles} must be >= 1")
     if args.points_per_period < 8:
         raise ParameterError(f"--points-per-period {args.points_per_period} must be >= 8")
-    ss = steady_state(model, p, opts, analyse_periods=args.cycles)
-    sp = mesh_force_spectrum(model, ss, args.points_per_period)
-    nh = min(args.harmonics, sp.n_max)
-    if nh < 1:
+    if args.harmonics < 1:
         raise ParameterError(f"--harmonics {args.harmonics} must be >= 1")
+    ss = steady_state(model, p, opts, analyse_periods=args.cycles)
+    sp = mesh_force_spectrum(model, ss, n_harmonics=max(64, args.harmonics),
+                             points_per_period=args.points_per_period)
+    nh = args.harmonics
     cl = classify(sp, nh)
     summ = ss.summary(model.meshes[0].name)
     h = sp.harmonics(nh)
@@ -176,6 +178,7 @@ def add(sub, common):
     sp.add_argument("--plot", metavar="PATH.png", help="mesh force in time and frequency domain")
     sp.add_argument("--cycles", type=int, default=4, help="mesh cycles analysed (default 4)")
     sp.add_argument("--points-per-period", type=int, default=512,
-                    help="uniform samples per mesh period (default 512)")
+                    help="uniform samples per mesh period of the time-domain plot (default 512); "
+                         "the lines are exact Fourier integrals")
     sp.add_argument("--harmonics", type=int, default=20, help="harmonics reported (default 20)")
     sp.set_defaults(func=cmd_spectrum)

@@ -4,13 +4,19 @@ Method.  The analysed cycles of :func:`mgtool.simulate.steady_state` run
 from one Poincare section (start of a mesh cycle) to another, so they span
 exactly ``K = analyse_periods * k_periodic`` mesh periods of the *actual*
 motion (``ss.period``; the mean speed may differ from the linearised
-reference speed by a few ppm, which this choice absorbs).  The states are
-resampled on ``N = K * points_per_period`` equally spaced times over that
-span (endpoint excluded) and the mesh force is evaluated there with the
-model's compiled output function; the DFT of these samples has its lines at
-``j / (K T)``, so every harmonic ``n f_m`` of the mesh frequency falls on bin
-``n K`` exactly and a period-k motion shows its sub-harmonics on the bins in
-between: no window, no leakage.
+reference speed by a few ppm, which this choice absorbs).  The lines of the
+spectrum sit at ``l / (K T)``: every harmonic ``n f_m`` of the mesh
+frequency is line ``n K`` exactly and a period-k motion shows its
+sub-harmonics on the lines in between; no window, no leakage.
+
+The coefficients are the Fourier *integrals* over that span
+(:func:`fourier_integrals`), split at every sample of the solution (hence at
+every mode change, where the force kinks or, at a contact change, jumps by
+the damping force) and integrated piecewise by Gauss-Legendre quadrature.
+A DFT of uniform samples (:func:`line_spectrum`, used for synthetic signals)
+would alias those jumps: at 512 samples per period its mean was off by
+2e-5 relative in a run with tooth separation.  For the time-domain plot the
+mesh force is also evaluated on ``points_per_period`` uniform samples.
 
 Resampling.  The solution's samples contain every grid point (spacing at
 most ``T / points_per_period`` of the solver) and both sides of every mode
@@ -59,6 +65,10 @@ class Spectrum:
         Single-sided amplitudes (signal unit); ``amplitudes[0]`` is the mean.
     phases : ndarray
         Phases (rad) of the cosine components, relative to ``t[0]``.
+    method : str
+        ``"dft"`` (uniform samples; the last line is the Nyquist line when
+        ``N`` is even) or ``"integral"`` (exact Fourier integrals, lines up
+        to a chosen harmonic).
     """
     period: float
     n_periods: int
@@ -67,6 +77,7 @@ class Spectrum:
     freqs: np.ndarray
     amplitudes: np.ndarray
     phases: np.ndarray
+    method: str = "dft"
 
     @property
     def f_base(self) -> float:
@@ -95,9 +106,10 @@ class Spectrum:
         return int(np.argmax(self.harmonics(n_max))) + 1
 
     def ac_energy(self) -> float:
-        """Mean square of the fluctuation, ``sum_j>0 A_j^2 / 2`` (signal unit^2)."""
+        """Mean square of the fluctuation, ``sum_j>0 A_j^2 / 2`` (signal unit^2),
+        over the lines held (for ``"integral"`` up to the highest harmonic)."""
         a = self.amplitudes[1:].copy()
-        if len(self.signal) % 2 == 0:
+        if self.method == "dft" and len(self.signal) % 2 == 0:
             a[-1] *= math.sqrt(2.0)  # the Nyquist line is not doubled
         return float(np.sum(a ** 2) / 2)
 
@@ -226,37 +238,143 @@ def resample(solution, times, outputs=("mesh_force",)) -> dict[str, np.ndarray]:
     return out
 
 
-def mesh_force_spectrum(model, ss, points_per_period: int = 512, mesh: int = 0) -> Spectrum:
+def fourier_integrals(solution, output: str, t0: float, span: float, n_lines: int,
+                      nodes: int = 6) -> np.ndarray:
+    """Complex Fourier coefficients ``c_l = (1/span) int y(t) exp(-2 pi i l (t - t0)/span) dt``.
+
+    The integral over ``[t0, t0 + span]`` is split at every sample of the
+    solution (so at every mode change, where ``y`` may jump or kink) and each
+    smooth piece is integrated by Gauss-Legendre quadrature with ``nodes``
+    points on the quintic Hermite state interpolant (:func:`resample`).
+
+    Parameters
+    ----------
+    solution : mgtool.simulate.Solution
+    output : str
+        Output name (e.g. ``"mesh_force"``).
+    t0, span : float
+        Start (s) and length (s) of the integration window, inside the
+        solution's span.
+    n_lines : int
+        Coefficients ``l = 0 .. n_lines`` are returned.
+    nodes : int
+        Gauss-Legendre points per piece.
+
+    Returns
+    -------
+    ndarray of complex, shape (n_lines + 1,)
+    """
+    T = solution.t
+    t1 = t0 + span
+    cuts = np.unique(np.r_[t0, T[(T > t0) & (T < t1)], t1])
+    a, b = cuts[:-1], cuts[1:]
+    keep = b - a > 1e-15 * span
+    a, b = a[keep], b[keep]
+    xg, wg = np.polynomial.legendre.leggauss(int(nodes))
+    tt = (0.5 * (a + b)[:, None] + 0.5 * (b - a)[:, None] * xg[None, :]).ravel()
+    ww = (0.5 * (b - a)[:, None] * wg[None, :]).ravel()
+    y = resample(solution, tt, (output,))[output]
+    ph = np.exp(-2j * np.pi * (tt - t0) / span)
+    c = np.empty(int(n_lines) + 1, complex)
+    z = (ww * y).astype(complex)
+    for l in range(int(n_lines) + 1):
+        c[l] = z.sum() / span
+        z *= ph
+    return c
+
+
+def refine(model, ss, grid_points: int = 2048):
+    """The analysed cycles of ``ss`` integrated again on a finer grid.
+
+    Starts from the first section state of ``ss.solution`` and runs the same
+    number of mesh cycles with ``points_per_period = grid_points`` (same
+    tolerances), so the samples that :func:`resample` interpolates between
+    are closer: the fast, heavily damped modes of the paper model (time
+    constants down to 0.1 us) make the interpolant's error fall steeply
+    with the spacing (mean mesh force off by 5e-7 relative at 512 points
+    per period, 2e-9 at 2048, in a run with tooth separation).
+
+    Returns
+    -------
+    mgtool.simulate.Solution
+        (``ss.solution`` itself when its grid is already that fine).
+    """
+    from dataclasses import replace as _replace
+
+    from .simulate import Simulator, Solution
+    sol = ss.solution
+    if sol.options.points_per_period >= grid_points:
+        return sol
+    opts = _replace(sol.options, points_per_period=int(grid_points))
+    sim = Simulator(model, opts)
+    K = int(round((sol.t[-1] - sol.t[0]) / ss.period))
+    ts, xs, ds, ev, secs = sim.run(sol.params, sol.x[0], float(sol.t[0]), sol.d[0], sol.w_ref,
+                                   sections=K, record=True, log_outputs=False)
+    return Solution(sol.model_name, ts, xs, ds, sol.state_names, tuple(ev), sol.params, opts,
+                    sol.w_ref, sol.status, sol.message + f"; refined to {grid_points} points per period",
+                    {}, model, None)
+
+
+def mesh_force_spectrum(model, ss, n_harmonics: int = 64, points_per_period: int = 512,
+                        mesh: int = 0, nodes: int = 6, grid_points: int = 2048) -> Spectrum:
     """Spectrum of the steady mesh force over the analysed cycles of ``ss``.
+
+    The lines are exact Fourier integrals (:func:`fourier_integrals`) over
+    the ``K`` analysed mesh periods, so neither leakage nor aliasing: a jump
+    of the force at a contact change is integrated exactly piecewise.  The
+    uniform samples (``points_per_period`` per mesh period) are kept for the
+    time-domain plot.
 
     Parameters
     ----------
     model : HybridModel
     ss : mgtool.simulate.SteadyState
         Its analysed cycles set ``K`` (``analyse_periods * k_periodic``).
+    n_harmonics : int
+        Highest harmonic order of ``f_m`` computed (lines up to ``K n``).
     points_per_period : int
-        Uniform samples per mesh period (harmonics up to half of it).
+        Uniform samples per mesh period for ``Spectrum.t`` / ``signal``.
     mesh : int
         Mesh index.
+    nodes : int
+        Gauss-Legendre points per smooth piece.
+    grid_points : int
+        Solver grid points per mesh period of the re-integration
+        (:func:`refine`) that the coefficients are computed from.
 
     Returns
     -------
     Spectrum
-        With ``period = ss.period`` (one mesh period, s).
+        ``method="integral"``, ``period`` one mesh period (s).
     """
-    if int(points_per_period) != points_per_period or points_per_period < 8:
-        raise ParameterError(f"points_per_period = {points_per_period} must be a whole number >= 8")
+    for name, v, lo in (("points_per_period", points_per_period, 8), ("n_harmonics", n_harmonics, 1),
+                        ("nodes", nodes, 2)):
+        if int(v) != v or v < lo:
+            raise ParameterError(f"{name} = {v} must be a whole number >= {lo}")
     sol = ss.solution
     T = ss.period
-    span = sol.t[-1] - sol.t[0]
+    t0 = float(sol.t[0])
+    span = float(sol.t[-1] - t0)
     K = int(round(span / T))
     if K < 1 or abs(span - K * T) > 1e-9 * span:
         raise MgtoolError(f"the analysed span {span:.9g} s is not a whole number of mesh periods {T:.9g} s")
-    N = K * int(points_per_period)
-    tu = sol.t[0] + np.arange(N) * (span / N)
+    sol = refine(model, ss, grid_points)
+    if abs(sol.t[-1] - t0 - span) > 1e-9 * span:
+        raise MgtoolError(f"the refined run ends at {sol.t[-1]:.12g} s, not at the section "
+                          f"{t0 + span:.12g} s of the steady state")
+    span = float(sol.t[-1] - t0)
     name = f"{model.meshes[mesh].name}_force"
+    N = K * int(points_per_period)
+    tu = t0 + np.arange(N) * (span / N)
     y = resample(sol, tu, (name,))[name]
-    return line_spectrum(y, span / K, K, float(sol.t[0]))
+    c = fourier_integrals(sol, name, t0, span, K * int(n_harmonics), nodes)
+    amp = 2.0 * np.abs(c)
+    amp[0] = c[0].real
+    freqs = np.arange(c.size) / span
+    ph = np.angle(c)
+    for arr in (tu, y, freqs, amp, ph):
+        arr.setflags(write=False)
+    return Spectrum(span / K, K, tu, y, freqs, amp, ph, "integral")
 
 
 # ------------------------------------------------------------------ classification
