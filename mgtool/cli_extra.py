@@ -1,2 +1,3 @@
 """Sub-commands beyond ``simulate`` register themselves here."""
 from . import cli_modal  # noqa: F401
+from . import cli_tspdr  # noqa: F401

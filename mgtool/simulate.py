@@ -208,8 +208,11 @@ class Simulator:
         # everything needed on the grid, in one mapped call: guards, events,
         # their rates, and first/second derivatives of states and quadratures
         td = model.total_derivative
-        grid_out = ca.vertcat(G, td(G), E, td(E), model._ode, Qe, td(model._ode), td(Qe))
-        self._f_grid = ca.Function("on_grid", list(args), [grid_out]).map(N + 1)
+        # on the grid only what brackets crossings; the flow derivatives for
+        # the interpolant are evaluated on demand, at the ends of an interval
+        self._f_grid = ca.Function("on_grid", list(args), [ca.vertcat(G, td(G), E, td(E))]).map(N + 1)
+        self._f_flow = ca.Function("flow", list(args),
+                                   [ca.vertcat(model._ode, Qe, td(model._ode), td(Qe))]).map(2)
         self.extra = (model.output_function(extra), list(extra)) if extra else None
         self.calls = 0
         self.steps = 0
@@ -232,19 +235,32 @@ class Simulator:
         return X, Q
 
     class _Window:
-        """Grid data of one window and its quintic Hermite interpolant."""
+        """Grid data of one window and its quintic Hermite interpolant.
 
-        def __init__(self, T, Y, D1, D2):
-            self.T, self.Y, self.D1, self.D2 = T, Y, D1, D2
+        The flow derivatives (first and second) at the two ends of an interval
+        are evaluated the first time the interval is used."""
+
+        def __init__(self, sim, T, Y, d, p, w):
+            self.sim, self.T, self.Y, self.d, self.p, self.w = sim, T, Y, d, p, w
+            self.nx = sim.model.nx
+            self._deriv = {}
+
+        def derivs(self, j):
+            if j not in self._deriv:
+                T, nx = self.T, self.nx
+                A = np.array(self.sim._f_flow(T[None, j:j + 2], self.Y[:nx, j:j + 2], self.p, self.d, self.w))
+                k = A.shape[0] // 2
+                self._deriv[j] = (A[:k], A[k:])
+            return self._deriv[j]
 
         def __call__(self, t):
             T = self.T
             j = min(max(int(np.searchsorted(T, t, side="right")) - 1, 0), len(T) - 2)
             h = T[j + 1] - T[j]
+            D1, D2 = self.derivs(j)
             b = _quintic_basis((t - T[j]) / h)
-            return (b[0] * self.Y[:, j] + b[1] * h * self.D1[:, j] + b[2] * h * h * self.D2[:, j]
-                    + b[3] * self.Y[:, j + 1] + b[4] * h * self.D1[:, j + 1]
-                    + b[5] * h * h * self.D2[:, j + 1])
+            return (b[0] * self.Y[:, j] + b[1] * h * D1[:, 0] + b[2] * h * h * D2[:, 0]
+                    + b[3] * self.Y[:, j + 1] + b[4] * h * D1[:, 1] + b[5] * h * h * D2[:, 1])
 
     def _locate(self, fun, idx, win, nx, t_guess, ta, tb, d, p, w):
         """Zero of component ``idx`` of ``fun`` along the window's interpolant in
@@ -279,7 +295,7 @@ class Simulator:
             return ta, at(ta)[0]
         if np.sign(ga) == np.sign(gb):
             return None
-        tz = brentq(lambda tt: at(tt)[1], ta, tb, xtol=self.opts.event_tol, rtol=4e-16, maxiter=200)
+        tz = brentq(lambda tt: at(tt)[1], ta, tb, xtol=self.opts.event_tol, rtol=1e-15, maxiter=200)
         return tz, at(tz)[0]
 
     @staticmethod
@@ -352,10 +368,8 @@ class Simulator:
             A = np.array(self._f_grid(T[None, :], X, pv, d, w_ref))
             i = 0
             G, Gd = A[i:i + ng], A[i + ng:i + 2 * ng]; i += 2 * ng
-            E, Ed = A[i:i + ne], A[i + ne:i + 2 * ne]; i += 2 * ne
-            D1 = A[i:i + nx + nq]; i += nx + nq
-            D2 = A[i:i + nx + nq]
-            win = self._Window(T, np.vstack([X, Q]), D1, D2)
+            E, Ed = A[i:i + ne], A[i + ne:i + 2 * ne]
+            win = self._Window(self, T, np.vstack([X, Q]), d, pv, w_ref)
             cands = []
             for gi, direc, kind, nd in act:
                 for j, tr, _ in self._hermite_roots(T, G[gi], Gd[gi], direc):
@@ -435,13 +449,16 @@ def _event(t, kind, x, mode, direction):
 
 
 # ------------------------------------------------------------------ steady state
-def static_equilibrium(model, p: ParameterSet, w_ref: float, t0: float = 0.0):
+def static_equilibrium(model, p: ParameterSet, w_ref: float, t0: float = 0.0,
+                       mesh_stiffness: float | None = None, return_mode: bool = False):
     """Twists at which every body turns at ``g_k w_ref`` with zero acceleration.
 
     The rigid rotation is fixed by putting the driving body of the first mesh
     at angle 0 (so the motion starts at the start of a mesh cycle).  Meshes
     are taken in drive-side contact, or back-side contact when the static
-    load reverses."""
+    load reverses.  ``mesh_stiffness`` (N/m) replaces every mesh's stiffness
+    law by that constant (the foci O1, O2 of the phase plane; linearisation).
+    With ``return_mode`` the discrete state is returned too."""
     n = model.nx // 2
     free = model.free_bodies
     kin = model.builder.reference_speed is not None
@@ -450,6 +467,8 @@ def static_equilibrium(model, p: ParameterSet, w_ref: float, t0: float = 0.0):
     pv = p.vector()
     x = np.zeros(model.nx)
     d = model.initial_mode(x, p, t0, w_ref)
+    if mesh_stiffness is not None:
+        d[3::ND] = mesh_stiffness
     for contact in (DRIVE, BACK):
         d[2::ND] = contact
 
@@ -470,12 +489,15 @@ def static_equilibrium(model, p: ParameterSet, w_ref: float, t0: float = 0.0):
                 break
             q = q - np.linalg.solve(jac(q), r)
         xx = full(q)
-        if np.all(model.initial_mode(xx, p, t0, w_ref)[2::ND] == contact):
+        dd = model.initial_mode(xx, p, t0, w_ref)
+        if np.all(dd[2::ND] == contact):
             resid = np.max(np.abs(acc(q))) if len(q) else 0.0
             if resid > 1e-6:
                 raise SolverError(f"static equilibrium not found; residual acceleration {resid:.3g} rad/s^2",
                                   t=t0, mode=model.mode_name(d), state=xx)
-            return xx
+            if mesh_stiffness is not None:
+                dd[3::ND] = mesh_stiffness
+            return (xx, dd) if return_mode else xx
     raise SolverError("no static equilibrium in drive- or back-side contact (is the load zero?)",
                       t=t0, mode=model.mode_name(d), state=x)
 
@@ -495,6 +517,27 @@ def _shape(model, ratios, x):
 
 
 @dataclass(frozen=True)
+class SectionState:
+    """A state at a Poincare section, free of the frame: twists relative to
+    the first mesh's driving body (its angle set to 0) and absolute speeds."""
+    twist: np.ndarray
+    speed: np.ndarray
+
+    @classmethod
+    def from_state(cls, model, ratios, x, w_ref):
+        n = model.nx // 2
+        free = model.free_bodies
+        g = np.array([ratios[nm] for nm in free])
+        anchor = model.meshes[0].a
+        q = x[:n] - (g / ratios[anchor]) * x[free.index(anchor)] if anchor in free else x[:n]
+        return cls(np.array(q), x[n:] + g * w_ref)
+
+    def state(self, model, ratios, w_ref):
+        g = np.array([ratios[nm] for nm in model.free_bodies])
+        return np.r_[self.twist, self.speed - g * w_ref]
+
+
+@dataclass(frozen=True)
 class SteadyState:
     """Steady mesh-periodic motion: the analysed period(s) and their verdict."""
     solution: Solution
@@ -507,6 +550,11 @@ class SteadyState:
     operating_speed: float
     t_transient: float
     means: dict  # time means over the analysed cycles of the quadrature outputs
+
+    def section_state(self) -> SectionState:
+        """State at the start of the analysed cycles (to warm-start a neighbour)."""
+        sol = self.solution
+        return SectionState.from_state(sol._model, sol._model.ratios(sol.params), sol.x[0], sol.w_ref)
 
     def summary(self, mesh: str = "mesh") -> dict:
         """Mesh-force statistics (N) and separation over the analysed cycles."""
@@ -536,7 +584,7 @@ def steady_state(model, p: ParameterSet, options: SolverOptions = SolverOptions(
                  output_events: Sequence[OutputEvent] = (), extra_outputs: dict | None = None,
                  tol: float = 1e-8, max_periods: int = 3000, min_periods: int = 5,
                  analyse_periods: int = 1, max_period_multiple: int = 4,
-                 simulator: Simulator | None = None) -> SteadyState:
+                 simulator: Simulator | None = None, start: "SectionState | None" = None) -> SteadyState:
     """Integrate from the static equilibrium until the motion repeats.
 
     The section state (frame-free twists and rates at the start of a mesh
@@ -546,7 +594,8 @@ def steady_state(model, p: ParameterSet, options: SolverOptions = SolverOptions(
     mismatch is below ``tol``; then ``analyse_periods * k`` cycles are
     integrated again with all output events logged.  If ``max_periods`` pass
     without that, the last cycles are returned with ``periodic=False`` and
-    the mismatch reached.
+    the mismatch reached.  ``start`` (a :class:`SectionState` of a
+    neighbouring solution) replaces the static equilibrium as initial state.
     """
     wall = _time.perf_counter()
     if not model.meshes:
@@ -554,9 +603,9 @@ def steady_state(model, p: ParameterSet, options: SolverOptions = SolverOptions(
     sim = simulator or steady_simulator(model, options, output_events, extra_outputs)
     sim.calls = sim.steps = 0
     w = operating_speed(model, p)
-    x0 = static_equilibrium(model, p, w)
-    d0 = model.initial_mode(x0, p, 0.0, w)
     ratios = model.ratios(p)
+    x0 = static_equilibrium(model, p, w) if start is None else start.state(model, ratios, w)
+    d0 = model.initial_mode(x0, p, 0.0, w)
     t, x, d = 0.0, x0, d0
     hist = []  # shape vectors at sections
     ranges = None

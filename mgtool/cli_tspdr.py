@@ -1,0 +1,106 @@
+"""``mgtool margins`` and ``mgtool critical`` (the TSPDR method)."""
+from __future__ import annotations
+
+import math
+
+from .cli import _common, _setup, register
+from .errors import ParameterError
+
+
+def _reading_args(sp):
+    sp.add_argument("--reading", choices=("table2", "mirror"), default="table2",
+                    help="which points are B and D (docs/margins.md); default table2")
+    sp.add_argument("--marker", type=float, default=0.5,
+                    help="position of K and L on the stiffness ramps, 0 (start) .. 1 (end); default 0.5")
+
+
+def _config(args):
+    from .margins import MIRROR_READING, TABLE2_READING, TSPDR
+    if not 0.0 <= args.marker <= 1.0:
+        raise ParameterError(f"--marker {args.marker:g} outside the allowed range [0, 1]")
+    pts = TABLE2_READING if args.reading == "table2" else MIRROR_READING
+    return TSPDR(points=dict(pts))
+
+
+def cmd_margins(args):
+    from .loading import load_model
+    from .margins import MarginAnalysis
+    from .report import write_json
+    model, p, opts = _setup(args)
+    if args.marker != 0.5:
+        model = load_model(args.model, marker_position=args.marker)
+    an = MarginAnalysis(model, opts, _config(args))
+    mg, ss = an.margins(p)
+    print(f"margins at {', '.join(f'{k}={p[k]:g}' for k in p if k == 'J_l')}: "
+          + "  ".join(f"eta_{k} = {v:.6g}{' (eta_R, rad/s)' if mg.uses_eta_R[k] else ''}"
+                      for k, v in mg.eta.items()))
+    for label, fit in mg.fits.items():
+        if fit is not None:
+            print(f"  {label}-pair energy fit: decay {fit.decay:.6g} 1/s over {len(fit.points)} extrema, "
+                  f"rms log residual {fit.residual:.3g}")
+    for n in mg.notes:
+        print(f"  note: {n}")
+    if args.json:
+        data = {"model": model.name, "params": dict(p), "periodic": ss.periodic,
+                "units": {"eta": "1 (Eq. 9); rad/s where uses_eta_R (Eq. 10)", "points.t": "s",
+                          "points.delta": "rad", "points.velocity": "rad/s", "fits.decay": "1/s",
+                          "lead_time": "s (t_alteration - t_point)"},
+                **mg.as_dict()}
+        write_json(data, args.json)
+    return 0
+
+
+def cmd_critical(args):
+    from .report import write_json
+    from .tspdr import critical_values
+    model, p, opts = _setup(args)
+    try:
+        lo, hi = (float(v) for v in args.range.split(":"))
+    except ValueError:
+        raise ParameterError(f"--range expects LO:HI, got {args.range!r}") from None
+    base = {k: v for k, v in p.items() if v != model.default_params()[k]}
+    names = tuple(args.margins.split(","))
+    res = critical_values(args.model, base, args.param, lo, hi, names=names,
+                          scan_points=args.scan, xtol=args.xtol, options=opts, config=_config(args),
+                          build_options={"marker_position": args.marker} if args.marker != 0.5 else None,
+                          workers=args.workers)
+    unit = res.unit
+    for k, cv in res.values.items():
+        if math.isnan(cv.value):
+            print(f"critical {k}: none in range ({cv.message})")
+        else:
+            print(f"critical {k}: {args.param} = {cv.value:.6g} {unit} "
+                  f"(bracket {cv.bracket[0]:.6g}..{cv.bracket[1]:.6g}, {len(cv.history)} evaluations)")
+    for k, c in res.consistency.items():
+        if c.get("checked"):
+            print(f"  intersection count at 0.98x/1.02x of {k}: {c['below']} -> {c['above']} "
+                  f"({'changes' if c['count_changes'] else 'does NOT change'})")
+    print(f"wall time {res.wall_time:.2f} s")
+    if args.json:
+        write_json({"model": model.name, "units": {"critical": unit, "wall_time": "s",
+                                                   "intersections": "count (right, left)"},
+                    **res.as_dict()}, args.json)
+    if args.plot:
+        from .plots_tspdr import plot_margins
+        plot_margins(res, args.plot)
+        print(f"plot written to {args.plot}")
+    return 0
+
+
+@register
+def add(sub, common):
+    sp = sub.add_parser("margins", help="TSPDR stability margins (Eqs. 9-10) of the steady motion")
+    _common(sp)
+    _reading_args(sp)
+    sp.set_defaults(func=cmd_margins)
+    sp = sub.add_parser("critical", help="critical values where the margins vanish (Sect. 3.3)")
+    _common(sp)
+    _reading_args(sp)
+    sp.add_argument("--param", default="J_l", help="search parameter (default J_l)")
+    sp.add_argument("--range", default="5e-5:3e-2", help="LO:HI of the search parameter (SI)")
+    sp.add_argument("--margins", default="A,B,C,D", help="comma-separated margins to search")
+    sp.add_argument("--scan", type=int, default=12, help="seed values on the range (default 12)")
+    sp.add_argument("--xtol", type=float, default=1e-4, help="relative search tolerance (default 1e-4)")
+    sp.add_argument("--workers", type=int, default=None, help="local processes (default 2)")
+    sp.add_argument("--plot", metavar="PATH.png", help="margins over the parameter with the critical values")
+    sp.set_defaults(func=cmd_critical)
