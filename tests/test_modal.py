@@ -242,3 +242,26 @@ def test_cli_modal(tmp_path):
 def test_cli_modal_bad_input_exit_2(argv, capsys):
     assert main(argv) == 2
     assert "mgtool: error:" in capsys.readouterr().err
+
+
+def _study(name):
+    import importlib.util
+    from pathlib import Path
+    path = Path(__file__).resolve().parents[1] / "studies" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(f"study_{name}", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_study_table3_4_quick(tmp_path):
+    import csv
+    import io
+    assert _study("table3_4").main(["--out", str(tmp_path), "--quick"]) == 0
+    md = (tmp_path / "tables3_4.md").read_text()
+    assert "Table 3" in md and "Table 4" in md
+    for key, paper in (("table3", PAPER_T3), ("table4", PAPER_T4)):
+        rows = {r["stiffness"]: r for r in csv.DictReader(io.StringIO((tmp_path / f"{key}.csv").read_text()))}
+        assert set(rows) == {"single", "paper_mean", "mean", "double"}
+        for lv, v in paper.items():
+            assert_allclose(float(rows[lv]["J_l"]), v, rtol=0.015)

@@ -135,3 +135,32 @@ def test_cli_spectrum_bad_input(capsys):
     assert main(["spectrum", "--points-per-period", "3"]) == 2
     assert main(["spectrum", "--set", "J_l=-1"]) == 2
     assert "mgtool: error:" in capsys.readouterr().err
+
+
+def _study(name):
+    import importlib.util
+    from pathlib import Path
+    path = Path(__file__).resolve().parents[1] / "studies" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(f"study_{name}", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_study_fig12_16_quick(tmp_path):
+    import csv
+    import io
+    assert _study("fig12_16_spectra").main(["--out", str(tmp_path), "--quick"]) == 0
+    rows = {r["figure"]: r for r in csv.DictReader(io.StringIO((tmp_path / "spectra.csv").read_text()))}
+    assert int(rows["fig15"]["dominant"]) == 2 and int(rows["fig16"]["dominant"]) == 1
+    assert (tmp_path / "fig15.png").stat().st_size > 0 and (tmp_path / "spectra.md").exists()
+
+
+def test_study_fig17_18_quick(tmp_path):
+    import csv
+    import io
+    assert _study("fig17_18_resonance").main(["--out", str(tmp_path), "--quick"]) == 0
+    rows = list(csv.DictReader(io.StringIO((tmp_path / "resonance_sweep.csv").read_text())))
+    assert len(rows) == 4
+    for f in ("fig17.png", "fig18.png", "resonance_sweep.png", "resonance.md"):
+        assert (tmp_path / f).stat().st_size > 0
