@@ -97,6 +97,20 @@ def sweep(sw: Sweeper, lo: float, hi: float, n: int, refine: int) -> list[dict]:
     return sorted(sw.cache.values(), key=lambda r: r["J_l"])
 
 
+def equivalent_stiffness(sw: Sweeper, J_l: float, target: float) -> float:
+    """Constant mesh stiffness (N/m) that puts the 2nd natural frequency at
+    ``target`` (Hz) for this J_l (NaN if none in [1e6, 1e10] N/m)."""
+    from scipy.optimize import brentq
+
+    from mgtool.modal import natural_frequency
+    p = sw.p.replace(J_l=J_l)
+    g = lambda lk: natural_frequency(sw.m, p, 2, math.exp(lk)) - target
+    a, b = math.log(1e6), math.log(1e10)
+    if g(a) * g(b) > 0:
+        return math.nan
+    return math.exp(brentq(g, a, b, xtol=1e-10))
+
+
 def local_maxima(pts: list[dict]) -> list[dict]:
     fl = [r["fluctuation"] for r in pts]
     return [pts[i] for i in range(1, len(pts) - 1) if fl[i] >= fl[i - 1] and fl[i] >= fl[i + 1]]
@@ -192,7 +206,7 @@ def main(argv=None) -> int:
                ("paper trial", PAPER_TRIAL), ("sweep max >= 0.02", near4["J_l"])]
     plot_cases(sw, c17, out / "fig17.png", "Fig. 17: J_l with 2nd natural frequency 1240.6 Hz = 2 f_m")
     plot_cases(sw, c18, out / "fig18.png", "Fig. 18: J_l with 2nd natural frequency 620.3 Hz = f_m")
-    check = {lab: sw.point(J) for lab, J in c17 + c18}
+    cases = [("Fig. 17", lab, J) for lab, J in c17] + [("Fig. 18", lab, J) for lab, J in c18]
 
     def rel(J, ref):
         return f"{J / ref:.3f}"
@@ -208,26 +222,34 @@ def main(argv=None) -> int:
     md += ["", "## Sweep", "",
            f"{len(pts)} points in [{pts[0]['J_l']:.3g}, {pts[-1]['J_l']:.3g}] kg m^2.", "",
            "| local maximum J_l | fluctuation (N) | min force (N) | separation | J_l / single | "
-           "J_l / paper_mean | J_l / mean | J_l / double (same target) |", "|---|---|---|---|---|---|---|---|"]
+           "J_l / paper_mean | J_l / mean | J_l / double (same target) | equivalent stiffness |",
+           "|---|---|---|---|---|---|---|---|---|"]
+    k_lo, k_hi = sw.p["k_min"], sw.p["k_max"]
     for r in peaks:
-        vals = p3 if r["J_l"] < 0.02 else p4
+        vals, f = (p3, TARGETS["2f_m (Table 3)"]) if r["J_l"] < 0.02 else (p4, TARGETS["f_m (Table 4)"])
+        k = equivalent_stiffness(sw, r["J_l"], f)
+        r["k_equivalent"] = k
         md.append(f"| {r['J_l']:.5g} | {r['fluctuation']:.1f} | {r['min']:.2f} | "
                   f"{'yes' if r['separation'] else 'no'} | "
-                  + " | ".join(rel(r["J_l"], vals[lv]) for lv in LEVELS) + " |")
+                  + " | ".join(rel(r["J_l"], vals[lv]) for lv in LEVELS)
+                  + f" | {k:.4g} N/m = k_min + {(k - k_lo) / (k_hi - k_lo):.2f} (k_max - k_min) |")
+    md += ["", "Equivalent stiffness: the constant mesh stiffness whose linear model has its 2nd "
+           "natural frequency at the target (2 f_m below J_l = 0.02, f_m above) for the J_l of the peak."]
     md += ["", f"Largest fluctuation of the sweep: {top['fluctuation']:.1f} N at J_l = {top['J_l']:.5g} kg m^2 "
            f"(separation: {'yes' if top['separation'] else 'no'}).", "",
-           "## The cases of Figs. 17 and 18", "", "| case | J_l | fluctuation (N) | min force (N) | separation |",
-           "|---|---|---|---|---|"]
-    for lab, J in c17 + c18:
-        r = check[lab]
-        md.append(f"| {lab} | {J:.5g} | {r['fluctuation']:.1f} | {r['min']:.2f} | "
+           "## The cases of Figs. 17 and 18", "",
+           "| figure | case | J_l | fluctuation (N) | min force (N) | separation |", "|---|---|---|---|---|---|"]
+    for fig, lab, J in cases:
+        r = sw.point(J)
+        md.append(f"| {fig} | {lab} | {J:.5g} | {r['fluctuation']:.1f} | {r['min']:.2f} | "
                   f"{'yes' if r['separation'] else 'no'} |")
     md += ["", f"Paper: Table 3 values {t3}, Table 4 values {t4}; it reports the largest amplitude for "
            f"0.00910 (Fig. 17, with separation) and, by trial, at about {PAPER_TRIAL} kg m^2.", ""]
     (out / "resonance.md").write_text("\n".join(md))
     for r in peaks:
         print(f"local maximum: J_l = {r['J_l']:.5g} kg m^2, fluctuation {r['fluctuation']:.1f} N, "
-              f"separation {'yes' if r['separation'] else 'no'}")
+              f"separation {'yes' if r['separation'] else 'no'}, equivalent stiffness "
+              f"{r['k_equivalent']:.4g} N/m")
     print(f"largest: J_l = {top['J_l']:.5g}, {top['fluctuation']:.1f} N; wrote {out}/resonance.md, "
           f"resonance_sweep.csv, fig17.png, fig18.png, resonance_sweep.png "
           f"in {time.perf_counter() - t0:.1f} s")
