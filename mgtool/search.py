@@ -2,12 +2,14 @@
 
 A margin ``eta(q)`` of a parameter ``q`` is evaluated at seed values; the
 next value is found by interpolating the pairs ``(q, eta)`` to ``eta = 0``
-(inverse quadratic through the last three, secant through two), in
-``log q`` for a positive parameter.  Safeguards: once a sign change (or a
-defined/undefined change) is bracketed, every new value must fall inside
-the bracket, well away from its ends, else the bracket is bisected; the
-search stops when the bracket is narrower than ``xtol`` (relative) or
-``|eta| < ftol``.  The whole history is returned, like Table 2.
+(Fig. 10: secant through the two values nearest to zero, in ``log q`` for a
+positive parameter, the step limited to twice their spread).  Once a sign
+change is bracketed the search cannot wander off: with both ends defined it
+is Brent's method inside the bracket; where the margin is undefined on one
+side (Table 2's "-") a secant from the defined side is accepted only well
+inside the bracket, else the bracket is bisected.  The search stops when
+the bracket is narrower than ``xtol`` (relative) or ``|eta| < ftol``.  The
+whole history is returned, like Table 2.
 """
 from __future__ import annotations
 
@@ -16,6 +18,7 @@ from dataclasses import dataclass, field
 from typing import Callable, Sequence
 
 import numpy as np
+from scipy.optimize import brentq
 
 from .errors import SearchError
 
@@ -91,7 +94,8 @@ def find_zero(f: Callable[[float], float], seeds: Sequence[float], lo: float, hi
         if br is not None:
             (a, fa), (b, fb) = br
             xa, xb = _x(a, log), _x(b, log)
-            if abs(xb - xa) <= xtol * (1 if log else max(abs(a), abs(b), 1e-300)):
+            width_tol = xtol * (1 if log else max(abs(a), abs(b), 1e-300))
+            if abs(xb - xa) <= width_tol:
                 # the zero lies in [a, b]; interpolate once more when both sides are defined
                 if not math.isnan(fa) and not math.isnan(fb) and fa != fb:
                     x0 = xa - fa * (xb - xa) / (fb - fa)
@@ -99,9 +103,22 @@ def find_zero(f: Callable[[float], float], seeds: Sequence[float], lo: float, hi
                     x0 = 0.5 * (xa + xb)
                 return CriticalValue(name, _q(x0, log), (a, b), tuple(hist), True,
                                      f"bracket narrower than xtol = {xtol:g} (relative)")
-            # interpolation from the defined points nearest the bracket
-            near = sorted(good, key=lambda h: abs(_x(h[0], log) - 0.5 * (xa + xb)))[:3]
-            x_new = _interpolate([(_x(q, log), v) for q, v in near])
+            if not math.isnan(fa) and not math.isnan(fb):
+                # both sides defined: Brent's method (superlinear, never leaves the bracket)
+                def g(x):
+                    v = ev(_q(x, log))
+                    if math.isnan(v):
+                        raise _Undefined
+                    return v
+                try:
+                    brentq(g, xa, xb, xtol=0.5 * width_tol, rtol=1e-15, maxiter=max_iter)
+                except (_Undefined, RuntimeError):
+                    pass
+                continue
+            # one side undefined: secant from the defined side, else bisection
+            side = [(q, v) for q, v in good if (q <= a if math.isnan(fb) else q >= b)]
+            side = sorted(side, key=lambda h: abs(_x(h[0], log) - (xa if math.isnan(fb) else xb)))[:2]
+            x_new = _interpolate([(_x(q, log), v) for q, v in side]) if len(side) == 2 else None
             w = xb - xa
             if x_new is None or not (xa + 0.05 * w < x_new < xb - 0.05 * w):
                 x_new = 0.5 * (xa + xb)
@@ -115,8 +132,14 @@ def find_zero(f: Callable[[float], float], seeds: Sequence[float], lo: float, hi
                 break
             ev(q_new)
             continue
-        pts = sorted(good, key=lambda h: abs(h[1]))[:3]
+        # secant through the two defined points nearest to zero (Fig. 10);
+        # an extrapolation step is limited to twice the spread of those points
+        pts = sorted(good, key=lambda h: abs(h[1]))[:2]
         x_new = _interpolate([(_x(q, log), v) for q, v in pts])
+        if x_new is not None:
+            x1, x2 = _x(pts[0][0], log), _x(pts[1][0], log)
+            span = 2 * abs(x1 - x2)
+            x_new = min(max(x_new, x1 - span), x1 + span)
         xs = [_x(q, log) for q, _ in hist]
         if x_new is None or not (_x(lo, log) <= x_new <= _x(hi, log)) or \
                 min(abs(x_new - x) for x in xs) < 1e-12:
@@ -130,6 +153,10 @@ def find_zero(f: Callable[[float], float], seeds: Sequence[float], lo: float, hi
     seen = ", ".join(f"{q:.4g}: {v:.4g}" for q, v in sorted(hist))
     return CriticalValue(name, math.nan, (lo, hi), tuple(hist), False,
                          f"{name} has no zero in {lo:g}:{hi:g} (margins seen: {seen})")
+
+
+class _Undefined(Exception):
+    """The margin is undefined inside the bracket (Brent cannot go on)."""
 
 
 def _interpolate(pts):

@@ -47,7 +47,8 @@ class SolverOptions:
     atol: float = 1e-10
     angle_scale: float = 1e-6
     rate_scale: float = 1e-3
-    points_per_period: int = 512
+    points_per_period: int = 256
+    points_per_oscillation: int = 24
     window_points: int = 128
     event_tol: float = 1e-13
     max_newton: int = 12
@@ -348,7 +349,7 @@ class Simulator:
         d = np.asarray(d0, float).copy()
         t = float(t0)
         pitch_time = self._pitch_time(p, w_ref) if m.meshes else 2 * math.pi / max(abs(w_ref), 1e-9)
-        spacing = pitch_time / o.points_per_period
+        spacing = self._spacing(pitch_time, t, x, pv, d, w_ref)
         window = spacing * o.window_points
         ts, xs, ds, events, secs = [t], [x.copy()], [d.copy()], [], []
         masked = None  # (guard index, until time): the flank just crossed
@@ -437,6 +438,21 @@ class Simulator:
         order = np.argsort(np.array(ts), kind="stable")  # output events were logged out of order
         events.sort(key=lambda e: e.t)
         return (np.array(ts)[order], np.array(xs)[order], np.array(ds)[order], events, secs)
+
+    def _spacing(self, pitch_time, t, x, pv, d, w_ref):
+        """Grid spacing: ``points_per_period`` per mesh period and
+        ``points_per_oscillation`` per period of the fastest oscillatory mode
+        of the linearised flow at the start (overdamped modes do not count)."""
+        o = self.opts
+        spacing = pitch_time / o.points_per_period if self.model.meshes else math.inf
+        lam = np.linalg.eigvals(np.array(self.model.f_jac(t, x, pv, d, w_ref)))
+        w_osc = np.max(np.abs(lam.imag)) if lam.size else 0.0
+        if w_osc > 0:
+            spacing = min(spacing, 2 * math.pi / w_osc / o.points_per_oscillation)
+        if not math.isfinite(spacing):
+            rate = np.max(np.abs(lam)) if lam.size else 0.0
+            spacing = 2 * math.pi / rate / o.points_per_oscillation if rate > 0 else pitch_time / o.points_per_period
+        return spacing
 
     def _pitch_time(self, p, w_ref):
         return 1.0 / abs(self.model.mesh_frequency(p, w_ref))

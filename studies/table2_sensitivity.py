@@ -1,0 +1,75 @@
+"""How the paper's unstated choices move the critical values of J_l.
+
+For each variant the full critical-value search of ``studies/table2.py`` is
+repeated and the four critical values are written beside the paper's:
+
+* where K and L sit on the stiffness ramps (``marker_position`` 0 = ramp
+  start, 0.5 = mid-point, 1 = end);
+* the reading of B and D (velocity maxima, the default, or the text's
+  literal "velocity zeros", the mirror of A and C);
+* the load torque T_l (the paper gives none; default derived from
+  f_m = 620.3 Hz), +-20 %;
+* the backlash b (matters only where the teeth separate).
+
+Usage: ``python studies/table2_sensitivity.py [--out DIR] [--quick]``.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+from mgtool.loading import load_model
+from mgtool.margins import MIRROR_READING, TSPDR
+from mgtool.tspdr import critical_values
+
+sys.path.insert(0, str(Path(__file__).parent))
+from table2 import PAPER_CRITICAL, rel, write_table  # noqa: E402
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="out/table2_sensitivity")
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--workers", type=int, default=None)
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    T_l = load_model("paper_4dof").default_params()["T_l"]
+    variants = [("default (K, L at ramp mid-points; B, D velocity maxima)", {}, {}, TSPDR())]
+    for pos in (0.0, 0.25, 0.75, 1.0):
+        variants.append((f"K, L at {pos:g} of the ramp", {}, {"marker_position": pos}, TSPDR()))
+    variants.append(("B, D as velocity zeros (mirror of A, C)", {}, {}, TSPDR(points=dict(MIRROR_READING))))
+    variants.append(("energy fit with ramp extrema", {}, {}, TSPDR(fit_skip_ramps=False)))
+    for f in (0.8, 1.2):
+        variants.append((f"T_l x {f:g} ({f * T_l:.4g} N m)", {"T_l": f * T_l}, {}, TSPDR()))
+    variants.append(("backlash 1e-5 m", {"backlash": 1e-5}, {}, TSPDR()))
+    variants.append(("backlash 5e-4 m", {"backlash": 5e-4}, {}, TSPDR()))
+    if args.quick:
+        variants = variants[:2]
+    rows = []
+    for label, base, build, config in variants:
+        t0 = time.perf_counter()
+        kw = dict(lo=3e-4, hi=4e-3, names=("A",), scan_points=4, xtol=3e-2, eta_R=False) if args.quick else {}
+        res = critical_values(base=base, build_options=build, config=config, workers=args.workers, **kw)
+        row = [label]
+        for k in "ABCD":
+            v = res.values[k].value if k in res.values else math.nan
+            row += [v, rel(v, PAPER_CRITICAL[k])]
+        vR = res.values["D_R"].value if "D_R" in res.values else math.nan
+        row += [vR, time.perf_counter() - t0]
+        rows.append(row)
+        print(label, [f"{x:.4g}" if isinstance(x, float) else x for x in row[1:]], flush=True)
+    hdr = ["variant"]
+    for k in "ABCD":
+        hdr += [f"{k} [kg m^2]", f"{k} rel. to paper"]
+    hdr += ["D by Eq. 10 [kg m^2]", "wall time [s]"]
+    write_table(out / "sensitivity", hdr, rows)
+    print(Path(out / "sensitivity.md").read_text())
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
