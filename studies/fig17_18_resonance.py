@@ -232,7 +232,7 @@ def main(argv=None) -> int:
         md.append(f"| {r['J_l']:.5g} | {r['fluctuation']:.1f} | {r['min']:.2f} | "
                   f"{'yes' if r['separation'] else 'no'} | "
                   + " | ".join(rel(r["J_l"], vals[lv]) for lv in LEVELS)
-                  + f" | {k:.4g} N/m = k_min + {(k - k_lo) / (k_hi - k_lo):.2f} (k_max - k_min) |")
+                  + f" | {k:.4g} N/m, (k - k_min)/(k_max - k_min) = {(k - k_lo) / (k_hi - k_lo):.2f} |")
     md += ["", "Equivalent stiffness: the constant mesh stiffness whose linear model has its 2nd "
            "natural frequency at the target (2 f_m below J_l = 0.02, f_m above) for the J_l of the peak."]
     md += ["", f"Largest fluctuation of the sweep: {top['fluctuation']:.1f} N at J_l = {top['J_l']:.5g} kg m^2 "
