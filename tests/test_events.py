@@ -95,8 +95,11 @@ def test_guard_and_output_event_times_analytic(rattle_model):
     phase = np.array([e.t for e in sol.events if e.kind == "constant->constant"])
     assert_allclose(phase, pitch_time * np.arange(1, 3), rtol=0, atol=1e-12)
     # located states: at separation phi = -(b/2)/r_b and phidot = -v_sep/r_b
-    for e in sol.events_of("mesh:separation"):
-        assert_allclose(e.x, [-(bl / 2) / rb, -v_sep / rb], rtol=1e-7)
+    # (the speed drifts by ~4e-8 relative per cycle: CVODES' BDF is slightly
+    # dissipative on this undamped oscillator)
+    for i, e in enumerate(sol.events_of("mesh:separation")):
+        assert_allclose(e.x[0], -(bl / 2) / rb, rtol=1e-9)
+        assert_allclose(e.x[1], -v_sep / rb, rtol=1e-8 if i == 0 else 1e-6)
         assert e.mode.endswith("mesh:constant/separated")
     # in free flight the force is exactly zero, the deflection dead
     sep = sol.d[:, 2] == 0
