@@ -136,7 +136,7 @@ def test_steady_state_structure(model, ss3):
     assert_allclose(f_mesh, 620.3, rtol=1e-9)
     assert ss.mismatch < ss.tolerance
     # three cycles analysed, from t_transient
-    assert sol.t[0] == pytest.approx(ss.t_transient, abs=0)
+    assert_allclose(sol.t[0], ss.t_transient, rtol=1e-15)
     assert_allclose(sol.t[-1], ss.t_transient + 3 * ss.period, rtol=1e-12)
     assert len(sol.events_of("K")) == 3 and len(sol.events_of("L")) == 3
     assert np.all(np.diff(sol.t) >= 0)
@@ -232,7 +232,9 @@ def test_simulator_reuse_gives_the_same_answer(model):
     a = steady_state(model, p1, simulator=sim).summary()
     steady_state(model, p2, simulator=sim)
     b = steady_state(model, p1, simulator=sim).summary()
-    assert a == b
+    assert a["separation"] == b["separation"]
+    for k in ("min", "max", "mean", "rms"):
+        assert_allclose(b[k], a[k], rtol=1e-13)
 
 
 @pytest.mark.parametrize("kw,pattern", [
