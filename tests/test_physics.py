@@ -158,7 +158,8 @@ def test_separation_near_resonance(steady):
         rate = p["r_b1"] * s.x[5] - p["r_b2"] * s.x[6]
         assert rate < 0
         assert_allclose(p["r_b1"] * s.x[1] - p["r_b2"] * s.x[2], b / 2, rtol=1e-9)
-        assert s.mode.endswith("mesh:ramp_down/drive->mesh:ramp_down/separated") or "separated" in s.mode
+        before, after = s.mode.split("->")
+        assert before.endswith("/drive") and after.endswith("/separated")
         # the recorded force just before the separation equals c_m * rate
         i = np.nonzero(sol.t == s.t)[0]
         assert_allclose(F[i].min(), p["c_m"] * rate, rtol=1e-9)
