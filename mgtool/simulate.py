@@ -420,6 +420,21 @@ class Simulator:
             # the flank just crossed is active again in the new mode (other
             # direction); it must not re-fire on round-off at once
             masked = (gi, te + max(1e-12, 10 * o.event_tol))
+            # a guard of the new mode already at or past zero and moving on
+            # (zero backlash: separation and back contact at one instant)
+            # fires at once: the new mode has zero duration
+            for _ in range(4):
+                g0, gd0 = m.eval_guards(te, xe, p, d, w_ref)
+                now = [(gj, dj, kj, ndj) for gj, dj, kj, ndj in m.active_guards(d)
+                       if gj != masked[0] and dj * g0[gj] >= 0 and dj * gd0[gj] > 0]
+                if not now:
+                    break
+                gj, dj, kj, ndj = now[0]
+                d_old, d = d, np.asarray(ndj, float)
+                events.append(_event(te, kj, xe, m.mode_name(d_old) + "->" + m.mode_name(d), dj))
+                if record:
+                    ds[-1] = d.copy()  # the zero-duration mode leaves no sample
+                masked = (gj, masked[1])
             ev_count += 1
             if ev_count > o.max_events_per_period:
                 if te - ev_budget_t < 2 * pitch_time:
@@ -506,6 +521,10 @@ def static_equilibrium(model, p: ParameterSet, w_ref: float, t0: float = 0.0,
             q = q - np.linalg.solve(jac(q), r)
         xx = full(q)
         dd = model.initial_mode(xx, p, t0, w_ref)
+        g = model.eval_guards(t0, xx, p, d, w_ref)[0]
+        touching = np.all(np.abs(g[2::4] if contact == DRIVE else g[3::4]) < 1e-15)
+        if touching:  # no load through the mesh: the flank just touches
+            dd[2::ND] = contact
         if np.all(dd[2::ND] == contact):
             resid = np.max(np.abs(acc(q))) if len(q) else 0.0
             if resid > 1e-6:

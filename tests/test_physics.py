@@ -202,12 +202,6 @@ def test_no_backlash_equals_backlash_without_separation(steady):
     assert a["separation"] is False and b["separation"] is False
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "foundation bug: with backlash = 0 the separated mode has zero width; the "
-    "back-contact (or drive-contact) guard crosses at the separation instant, "
-    "is zero or marginally past at the window start, and the Hermite "
-    "bracketing (roots in (t_j, t_j+1] only) never sees it: the mesh stays "
-    "'separated' with F = 0 while the teeth interpenetrate"))
 def test_zero_backlash_is_bilateral_near_resonance(model):
     p = model.default_params().replace(J_l=7.5e-3, backlash=0.0)
     t_end = 8e-3  # the first separations are at ~2.3 and ~3.9 ms
@@ -221,6 +215,10 @@ def test_zero_backlash_is_bilateral_near_resonance(model):
     r = solve_ivp(f, (0, t_end), np.r_[x0[:4], x0[4:] + g * w], method="LSODA", rtol=1e-10,
                   atol=1e-13, dense_output=True, max_step=1e-4)
     tt = sol.t[(sol.t > 1e-3) & (sol.t < t_end)]
+    # away from the contact instants: with b = 0 a separated mode may last
+    # ~1e-14 s (F = 0 there); the comparison is about the motion, not that
+    t_ev = np.array([e.t for e in sol.events if "contact" in e.kind or "separation" in e.kind])
+    tt = tt[np.min(np.abs(tt[:, None] - t_ev[None, :]), axis=1) > 1e-9]
     Fb = np.array([F(r.sol(t)) for t in tt])
     Fm = np.interp(tt, sol.t, sol["mesh_force"])
     assert np.max(np.abs(Fm - Fb)) < 1e-3 * np.ptp(Fb)
