@@ -38,6 +38,7 @@ from mgtool.loading import load_model
 from mgtool.modal import invert_parameter
 from mgtool.report import reduced_outputs
 from mgtool.simulate import SolverOptions, steady_simulator, steady_state
+from mgtool.spectrum import resample
 
 TARGETS = {"2f_m (Table 3)": 1240.6, "f_m (Table 4)": 620.3}
 LEVELS = ("single", "paper_mean", "mean", "double")
@@ -126,9 +127,13 @@ def plot_cases(sw: Sweeper, cases: list[tuple[str, float]], path: Path, title: s
     for label, J in cases:
         ss = sw.steady(J)
         sol = ss.solution
-        Y = np.array(f.map(len(sol.t))(sol.t[None, :], sol.x.T, sol.params.vector(), sol.d.T, sol.w_ref))
+        # uniform times (512 per mesh period) on the solution's exact interpolant
+        n = int(round((sol.t[-1] - sol.t[0]) / ss.period)) * 512
+        tu = np.linspace(sol.t[0], sol.t[-1], n + 1)
+        r = resample(sol, tu, ("mesh_force",))
+        Y = np.array(f.map(len(tu))(tu[None, :], r["x"].T, sol.params.vector(), r["d"].T, sol.w_ref))
         ax[0].plot(Y[0] * 1e6, Y[1], lw=0.9, label=f"{label}: J_l = {J:.4g}")
-        ax[1].plot((sol.t - sol.t[0]) * 1e3, sol["mesh_force"], lw=0.9, label=f"J_l = {J:.4g}")
+        ax[1].plot((tu - tu[0]) * 1e3, r["mesh_force"], lw=0.9, label=f"J_l = {J:.4g}")
     ax[0].set_xlabel(r"reduced twist $\delta$ [$\mu$rad]")
     ax[0].set_ylabel(r"$\dot\delta$ [rad/s]")
     ax[0].set_title("(a) phase orbits", fontsize=9)
