@@ -20,7 +20,7 @@ UNITS = {
     "operating_point.omega_m": "rad/s (speed of the reference body, the motor rotor)",
     "operating_point.slip": "1",
     "operating_point.f_mesh": "Hz",
-    "steady_state.period": "s (time of the analysed mesh-periodic cycle)",
+    "steady_state.period": "s (one mesh period of the steady motion; the motion repeats after mesh_cycles_per_period of them)",
     "steady_state.mesh_force": "N",
     "steady_state.power": "W (time means over the analysed cycle)",
     "events.t": "s",

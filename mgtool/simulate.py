@@ -141,6 +141,15 @@ class Solution:
     def events_of(self, kind: str) -> list[Event]:
         return [e for e in self.events if e.kind == kind]
 
+    @classmethod
+    def from_run(cls, sim: "Simulator", p: ParameterSet, w_ref: float, run, status: str = "ok",
+                 message: str = "", stats: dict | None = None) -> "Solution":
+        """A Solution from the output ``run`` of :meth:`Simulator.run`."""
+        ts, xs, ds, ev, _ = run
+        m = sim.model
+        return cls(m.name, ts, xs, ds, tuple(m.state_names), tuple(ev), p, sim.opts, w_ref,
+                   status, message, dict(stats or {}), m, sim.extra)
+
 
 def _quintic_basis(s):
     """Quintic Hermite basis on [0, 1] (value, slope, curvature at both ends)."""
@@ -514,9 +523,11 @@ def static_equilibrium(model, p: ParameterSet, w_ref: float, t0: float = 0.0,
             return np.array(model.f_jac(t0, full(q), pv, d, w_ref))[n:, :][unknown][:, unknown]
 
         q = np.zeros(len(unknown))
+        # scale of the accelerations: the unbalanced ones at zero twist
+        scale = max(np.max(np.abs(acc(q))) if len(q) else 0.0, 1e-300)
         for _ in range(30):  # Newton: the equations are linear within one mode
             r = acc(q)
-            if len(q) == 0 or np.max(np.abs(r)) < 1e-9:
+            if len(q) == 0 or np.max(np.abs(r)) < 1e-13 * scale:
                 break
             q = q - np.linalg.solve(jac(q), r)
         xx = full(q)
@@ -527,8 +538,9 @@ def static_equilibrium(model, p: ParameterSet, w_ref: float, t0: float = 0.0,
             dd[2::ND] = contact
         if np.all(dd[2::ND] == contact):
             resid = np.max(np.abs(acc(q))) if len(q) else 0.0
-            if resid > 1e-6:
-                raise SolverError(f"static equilibrium not found; residual acceleration {resid:.3g} rad/s^2",
+            if resid > 1e-8 * scale:
+                raise SolverError(f"static equilibrium not found; residual acceleration {resid:.3g} rad/s^2 "
+                                  f"(unbalanced {scale:.3g} rad/s^2 at zero twist)",
                                   t=t0, mode=model.mode_name(d), state=xx)
             if mesh_stiffness is not None:
                 dd[3::ND] = mesh_stiffness
@@ -682,8 +694,8 @@ def steady_state(model, p: ParameterSet, options: SolverOptions = SolverOptions(
            if periodic else
            f"not periodic within {n_run} mesh cycles: section mismatch {mismatch:.2e} > tol {tol:g} "
            f"(slow transient or non-periodic motion; raise max_periods or inspect the orbit)")
-    sol = Solution(model.name, ts, xs, ds, tuple(model.state_names), tuple(ev), p, options, w,
-                   "periodic" if periodic else "not_periodic", msg, stats, model, sim.extra)
+    sol = Solution.from_run(sim, p, w, (ts, xs, ds, ev, secs), "periodic" if periodic else "not_periodic",
+                            msg, stats)
     return SteadyState(sol, periodic, period, n_run, k_found, mismatch, tol, w, t_tr, means)
 
 
@@ -695,7 +707,6 @@ def simulate(model, p: ParameterSet, t_end: float, options: SolverOptions = Solv
     w = operating_speed(model, p)
     x = static_equilibrium(model, p, w) if x0 is None else np.asarray(x0, float)
     d = model.initial_mode(x, p, 0.0, w)
-    ts, xs, ds, ev, _ = sim.run(p, x, 0.0, d, w, t_end=t_end)
+    run = sim.run(p, x, 0.0, d, w, t_end=t_end)
     stats = {"integrator_calls": sim.calls, "steps": sim.steps, "wall_time": _time.perf_counter() - wall}
-    return Solution(model.name, ts, xs, ds, tuple(model.state_names), tuple(ev), p, options, w,
-                    "ok", f"integrated to t = {t_end:g} s", stats, model, sim.extra)
+    return Solution.from_run(sim, p, w, run, "ok", f"integrated to t = {t_end:g} s", stats)

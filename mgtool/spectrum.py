@@ -301,18 +301,17 @@ def refine(model, ss, grid_points: int = 2048):
     """
     from dataclasses import replace as _replace
 
-    from .simulate import Simulator, Solution
+    from .simulate import Simulator, Solution  # noqa: F401 (Solution.from_run)
     sol = ss.solution
     if sol.options.points_per_period >= grid_points:
         return sol
     opts = _replace(sol.options, points_per_period=int(grid_points))
     sim = Simulator(model, opts)
     K = int(round((sol.t[-1] - sol.t[0]) / ss.period))
-    ts, xs, ds, ev, secs = sim.run(sol.params, sol.x[0], float(sol.t[0]), sol.d[0], sol.w_ref,
-                                   sections=K, record=True, log_outputs=False)
-    return Solution(sol.model_name, ts, xs, ds, sol.state_names, tuple(ev), sol.params, opts,
-                    sol.w_ref, sol.status, sol.message + f"; refined to {grid_points} points per period",
-                    {}, model, None)
+    run = sim.run(sol.params, sol.x[0], float(sol.t[0]), sol.d[0], sol.w_ref,
+                  sections=K, record=True, log_outputs=False)
+    return Solution.from_run(sim, sol.params, sol.w_ref, run, sol.status,
+                             sol.message + f"; refined to {grid_points} points per period")
 
 
 def mesh_force_spectrum(model, ss, n_harmonics: int = 64, points_per_period: int = 512,

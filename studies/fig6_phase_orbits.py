@@ -1,0 +1,42 @@
+"""Phase orbits of the reduced twist at the J_l of the paper's Figs. 12-16.
+
+The picture that docs/model.md compares with the paper's description of
+Fig. 6 (two foci, several self-intersections at small J_l, one, then none
+at large J_l).  Writes ``phase_orbits.png`` into ``--out``.
+
+Usage: ``python studies/fig6_phase_orbits.py [--out DIR] [--quick]``.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from mgtool.loading import load_model
+from mgtool.margins import MarginAnalysis
+from mgtool.plots_tspdr import plot_orbit_grid
+from mgtool.tspdr import evaluate
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="out")
+    ap.add_argument("--quick", action="store_true")
+    args = ap.parse_args(argv)
+    out = Path(args.out); out.mkdir(parents=True, exist_ok=True)
+    an = MarginAnalysis(load_model("paper_4dof"))
+    values = (5e-5, 3e-4, 1.443e-3, 7.499e-3, 3.589e-2)
+    if args.quick:
+        values = values[:2]
+    items = []
+    for J in values:
+        p = an.model.default_params().replace(J_l=J)
+        ev = evaluate(an, p)
+        items.append((f"J_l = {J:.4g} kg m^2", an.steady(p), ev.intersections))
+        print(f"J_l = {J:.4g} kg m^2: self-intersections right {ev.intersections[0]}, left {ev.intersections[1]}")
+    plot_orbit_grid(an, items, out / "phase_orbits.png")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
