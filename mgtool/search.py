@@ -49,7 +49,8 @@ def _q(x, log):
 
 def find_zero(f: Callable[[float], float], seeds: Sequence[float], lo: float, hi: float, *,
               name: str = "eta", xtol: float = 1e-5, ftol: float = 0.0, max_iter: int = 40,
-              history: list | None = None, log: bool | None = None) -> CriticalValue:
+              history: list | None = None, log: bool | None = None,
+              max_extrapolations: int = 4) -> CriticalValue:
     """Zero of ``f`` in ``[lo, hi]`` by safeguarded interpolation from ``seeds``.
 
     ``f(q)`` returns the margin, or ``nan`` where it is undefined (then the
@@ -85,6 +86,7 @@ def find_zero(f: Callable[[float], float], seeds: Sequence[float], lo: float, hi
                 return (q0, v0), (q1, v1)
         return None
 
+    n_extra = 0
     for _ in range(max_iter):
         br = bracket()
         good = [(q, v) for q, v in hist if not math.isnan(v)]
@@ -125,6 +127,9 @@ def find_zero(f: Callable[[float], float], seeds: Sequence[float], lo: float, hi
             ev(_q(x_new, log))
             continue
         # no bracket yet: extrapolate from the defined points (Fig. 10), stay in range
+        n_extra += 1
+        if n_extra > max_extrapolations:
+            break
         if len(good) < 2:
             grid = np.linspace(_x(lo, log), _x(hi, log), 5)
             q_new = next((_q(x, log) for x in grid if _q(x, log) not in cache), None)

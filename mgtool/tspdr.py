@@ -149,7 +149,7 @@ class CriticalAnalysis:
 
 def critical_values(model_spec: str = "paper_4dof", base: dict | None = None, param: str = "J_l",
                     lo: float = 5e-5, hi: float = 3e-2, *, names=NAMES, scan_points: int = 10,
-                    xtol: float = 1e-5, tol: float = 1e-7, options: SolverOptions = SolverOptions(),
+                    xtol: float = 1e-5, tol: float = 1e-6, options: SolverOptions = SolverOptions(),
                     config: TSPDR = TSPDR(), build_options: dict | None = None, workers: int | None = None,
                     eta_R: bool = True) -> CriticalAnalysis:
     """Critical values of ``param`` where the margins ``names`` vanish.
@@ -186,7 +186,10 @@ def critical_values(model_spec: str = "paper_4dof", base: dict | None = None, pa
         if len(failed) == len(scan):
             raise SearchError(f"the model cannot run anywhere in {param} = {lo:g}:{hi:g} "
                               f"({failed[0].error})")
-        tasks = [(bt, param, n, lo, hi, scan, xtol, False) for n in names]
+        # the searches that bisect a jump (the velocity-maximum points B, D)
+        # take longest: start them first so the processes stay balanced
+        order = sorted(names, key=lambda n: config.points[n][1] not in ("max", "min"))
+        tasks = [(bt, param, n, lo, hi, scan, xtol, False) for n in order]
         if eta_R:
             tasks += [(bt, param, n, lo, hi, scan, xtol, True) for n in names if n in config.eta_R_for]
         results = list(ex.map(_search_task, tasks))
