@@ -72,6 +72,11 @@ def cmd_critical(args):
             print(f"critical {k}: {args.param} = {cv.value:.6g} {unit} "
                   f"(bracket {cv.bracket[0]:.6g}..{cv.bracket[1]:.6g}, {len(cv.history)} evaluations)")
     for k, c in res.consistency.items():
+        if k == "count_changes":
+            for ch in c:
+                print(f"  intersection counts (right, left) change {ch['below']} -> {ch['above']} "
+                      f"between {args.param} = {ch['from']:.5g} and {ch['to']:.5g} {unit}")
+            continue
         if c.get("checked"):
             print(f"  intersection count at 0.98x/1.02x of {k}: {c['below']} -> {c['above']} "
                   f"({'changes' if c['count_changes'] else 'does NOT change'})")

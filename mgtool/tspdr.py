@@ -209,12 +209,23 @@ def critical_values(model_spec: str = "paper_4dof", base: dict | None = None, pa
             allev[e.q] = e
     evs = tuple(sorted(allev.values(), key=lambda e: e.q))
     regimes, consistency = _regimes(values, evs)
+    consistency = dict(consistency)
+    consistency["count_changes"] = count_changes(evs)
     return CriticalAnalysis(param, spec.unit, values, evs, regimes, consistency,
                             time.perf_counter() - t0,
                             {"lo": lo, "hi": hi, "scan_points": scan_points, "xtol": xtol,
                              "steady_tol": tol, "rtol": options.rtol, "atol": options.atol,
                              "reading": {k: list(v) for k, v in config.points.items()},
                              "fit_skip_ramps": config.fit_skip_ramps, "build_options": build_options})
+
+
+def count_changes(evs):
+    """Brackets ``(lo, hi, counts below, counts above)`` where the (right,
+    left) self-intersection counts change between neighbouring evaluations:
+    the motion-mode changes as seen by the geometry alone."""
+    ok = [e for e in evs if not e.error]
+    return [{"from": a.q, "to": b.q, "below": list(a.intersections), "above": list(b.intersections)}
+            for a, b in zip(ok, ok[1:]) if a.intersections != b.intersections]
 
 
 def _regimes(values, evs):
