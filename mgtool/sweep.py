@@ -1,0 +1,888 @@
+"""Parameter studies at scale: grids, Monte-Carlo samples, resumable runs.
+
+A *study* evaluates a list of parameter points (a Cartesian grid of axes, a
+CSV of points, or a Latin-hypercube / random sample) with some of the
+quantities ``steady``, ``margins``, ``spectrum`` and ``floquet``, and
+collects them in one labelled, self-describing dataset (xarray, written as
+netCDF-4 through h5netcdf): one coordinate per axis (with its unit), one
+variable per quantity (with its unit), a per-point ``status`` and
+``error``, and the base parameter set, model, compute list and mgtool
+version in the attributes.
+
+Nothing is lost.  Every finished point is written at once to its own small
+JSON file in ``<out>.parts/`` (temporary file in the same directory, then
+:func:`os.replace`, so a killed process leaves either the whole record or
+none).  Rerunning the same study reads those records, computes only the
+missing points and assembles the dataset again (also written atomically).
+A point that fails records its error; the study goes on.
+
+Execution.  Points run on local processes (:class:`concurrent.futures.
+ProcessPoolExecutor`, one model build and one :class:`~mgtool.margins.
+MarginAnalysis` per worker, built in the initializer) or on a Dask
+distributed cluster (``executor="dask://HOST:PORT"``, ``"tcp://..."`` or a
+scheduler file); there the same per-worker cache is built on first use.
+Each point starts from the static equilibrium (never warm-started from a
+neighbour, whose availability would depend on the execution order), and
+CVODES runs single-threaded, so a point's values are bit-for-bit the same
+whichever process computes it.
+
+The xarray/h5netcdf/dask imports are deferred: ``pip install mgtool[sweep]``.
+"""
+from __future__ import annotations
+
+import csv
+import hashlib
+import importlib
+import importlib.util
+import json
+import math
+import os
+import signal
+import sys
+import tempfile
+import threading
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Iterable, Sequence
+
+import numpy as np
+
+from .errors import ParameterError, SearchError
+from .simulate import SolverOptions
+
+COMPUTE = ("steady", "margins", "spectrum", "floquet")
+FORMAT = "mgtool-sweep/1"
+
+# quantity -> (unit, long name); flags are 0/1 (NaN where not computed)
+STEADY_VARS = {
+    "mesh_force_min": ("N", "minimum mesh force over the analysed cycles"),
+    "mesh_force_max": ("N", "maximum mesh force over the analysed cycles"),
+    "mesh_force_mean": ("N", "time mean of the mesh force"),
+    "mesh_force_rms": ("N", "rms of the mesh force"),
+    "separation": ("1", "tooth separation in the analysed cycles (flag 0/1)"),
+    "periodic": ("1", "steady state found mesh-periodic (flag 0/1)"),
+    "period": ("s", "period of one mesh cycle of the steady motion"),
+    "period_multiple": ("1", "motion repeats after this many mesh cycles"),
+    "section_mismatch": ("1", "scaled Poincare-section mismatch reached"),
+}
+MARGIN_VARS = {  # formatted with the margin name
+    "eta_{}": ("1; rad/s where uses_eta_R_{}", "TSPDR margin of point {} (Eq. 9, or Eq. 10 |v_R|)"),
+    "eta9_{}": ("1", "Eq. (9) margin of point {} continued past the alteration (negative there)"),
+    "lead_{}": ("s", "lead time t_alteration - t_point of point {} (sign of Eq. 9)"),
+    "uses_eta_R_{}": ("1", "margin {} given by Eq. (10) (flag 0/1)"),
+}
+ORBIT_VARS = {
+    "intersections_right": ("1", "self-intersections of the reduced orbit, right (single-pair) part"),
+    "intersections_left": ("1", "self-intersections of the reduced orbit, left (double-pair) part"),
+}
+SPECTRUM_VARS = {
+    "dominant_harmonic": ("1", "order n of the largest harmonic n f_mesh of the mesh force"),
+    "dominant_share": ("1", "share of the fluctuation energy in the dominant harmonic"),
+    "band_share": ("1", "share of the fluctuation energy in harmonics n-1 .. n+1"),
+    "subharmonic_share": ("1", "share of the fluctuation energy off the mesh harmonics"),
+}
+FLOQUET_VARS = {
+    "floquet_max_modulus": ("1", "largest modulus of the Floquet multipliers"),
+    "floquet_stable": ("1", "all multipliers inside the unit circle (flag 0/1)"),
+}
+STRING_VARS = {
+    "status": "ok, failed or pending",
+    "error": "error message of a failed point ('' otherwise)",
+    "motion_mode": "motion mode from the intersection counts, 'R<right>L<left>'",
+    "spectrum_kind": "concentrated, around, spread or constant (mgtool.spectrum.classify)",
+}
+
+
+# ------------------------------------------------------------------ axes and points
+@dataclass(frozen=True)
+class Axis:
+    """One grid axis: a parameter and its values (SI)."""
+    name: str
+    values: tuple
+    spec: str = ""
+
+
+def _floats(text: str, what: str) -> list[float]:
+    out = []
+    for tok in text.split(","):
+        tok = tok.strip()
+        if not tok:
+            raise ParameterError(f"{what}: empty value in {text!r}")
+        try:
+            out.append(float(tok))
+        except ValueError:
+            raise ParameterError(f"{what}: {tok!r} is not a number") from None
+    return out
+
+
+def parse_axis(text: str) -> Axis:
+    """An axis from ``NAME=SPEC``.
+
+    ``SPEC`` is a list ``v1,v2,...``, ``lin:A:B:N`` (``N`` equally spaced
+    values from ``A`` to ``B``) or ``geom:A:B:N`` (geometric, ``A, B > 0``).
+    Values are SI; they must be distinct.  Raises :class:`ParameterError`.
+    """
+    name, sep, spec = text.partition("=")
+    name, spec = name.strip(), spec.strip()
+    if not sep or not name:
+        raise ParameterError(f"--grid expects NAME=SPEC (SPEC: v1,v2,... | lin:A:B:N | geom:A:B:N), got {text!r}")
+    if not spec:
+        raise ParameterError(f"--grid {text!r}: the axis of {name!r} is empty")
+    kind = spec.split(":", 1)[0]
+    if kind in ("lin", "geom"):
+        parts = spec.split(":")
+        if len(parts) != 4:
+            raise ParameterError(f"--grid {text!r}: {kind} expects {kind}:A:B:N")
+        a, b = _floats(parts[1], f"--grid {name}")[0], _floats(parts[2], f"--grid {name}")[0]
+        try:
+            n = int(parts[3])
+        except ValueError:
+            raise ParameterError(f"--grid {text!r}: N = {parts[3]!r} is not a whole number") from None
+        if n < 1 or (n == 1 and a != b) or (n > 1 and a == b):
+            raise ParameterError(f"--grid {text!r}: need N >= 2 points and A != B (or N = 1 and A = B)")
+        if kind == "geom" and not (a > 0 and b > 0):
+            raise ParameterError(f"--grid {text!r}: a geometric range needs A > 0 and B > 0")
+        vals = np.geomspace(a, b, n) if kind == "geom" else np.linspace(a, b, n)
+        if n > 1:  # exact end points (geomspace is off in the last digit)
+            vals[0], vals[-1] = a, b
+        values = [float(v) for v in vals]
+    else:
+        values = _floats(spec, f"--grid {name}")
+    if not all(math.isfinite(v) for v in values):
+        raise ParameterError(f"--grid {text!r}: values must be finite")
+    if len(set(values)) != len(values):
+        raise ParameterError(f"--grid {text!r}: repeated values on the axis of {name!r}")
+    return Axis(name, tuple(values), text)
+
+
+def read_points(path: str | Path) -> tuple[tuple[str, ...], list[tuple[float, ...]]]:
+    """Points from a CSV file: a header of parameter names, one point per row (SI)."""
+    path = Path(path)
+    try:
+        rows = list(csv.reader(path.read_text().splitlines()))
+    except FileNotFoundError:
+        raise ParameterError(f"points file {path} does not exist") from None
+    rows = [r for r in rows if r and not r[0].lstrip().startswith("#")]
+    if len(rows) < 2:
+        raise ParameterError(f"points file {path}: needs a header of parameter names and at least one row")
+    names = tuple(h.strip() for h in rows[0])
+    if len(set(names)) != len(names) or not all(names):
+        raise ParameterError(f"points file {path}: header {rows[0]} has empty or repeated names")
+    pts = []
+    for i, r in enumerate(rows[1:], 2):
+        if len(r) != len(names):
+            raise ParameterError(f"points file {path}, line {i}: {len(r)} values for {len(names)} columns")
+        pts.append(tuple(_floats(",".join(r), f"points file {path}, line {i}")))
+    return names, pts
+
+
+def sample_points(ranges: dict, n: int, method: str = "lhs", seed: int = 0):
+    """Monte-Carlo points: ``ranges`` maps a name to ``(lo, hi, log)``.
+
+    ``method`` ``"lhs"`` (Latin hypercube, :class:`scipy.stats.qmc.
+    LatinHypercube`) or ``"random"`` (independent uniform draws); ``log``
+    draws uniformly in ``ln`` of the value.  Reproducible from ``seed``.
+    """
+    if method not in ("lhs", "random"):
+        raise ParameterError(f"sampling method {method!r} unknown; use lhs or random")
+    if not ranges:
+        raise ParameterError("sampling needs at least one --vary NAME=LO:HI range")
+    if int(n) != n or n < 1:
+        raise ParameterError(f"sample size {n} must be a whole number >= 1")
+    d = len(ranges)
+    if method == "lhs":
+        from scipy.stats import qmc
+        u = qmc.LatinHypercube(d=d, seed=np.random.default_rng(seed)).random(int(n))
+    else:
+        u = np.random.default_rng(seed).random((int(n), d))
+    cols = []
+    for j, (name, (lo, hi, log)) in enumerate(ranges.items()):
+        if log:
+            cols.append(np.exp(np.log(lo) + u[:, j] * (np.log(hi) - np.log(lo))))
+        else:
+            cols.append(lo + u[:, j] * (hi - lo))
+    names = tuple(ranges)
+    return names, [tuple(float(c[i]) for c in cols) for i in range(int(n))]
+
+
+def parse_range(text: str) -> tuple[str, tuple[float, float, bool]]:
+    """``NAME=LO:HI`` or ``NAME=geom:LO:HI`` (log-uniform) for sampling."""
+    name, sep, spec = text.partition("=")
+    name = name.strip()
+    if not sep or not name:
+        raise ParameterError(f"--vary expects NAME=LO:HI or NAME=geom:LO:HI, got {text!r}")
+    parts = spec.split(":")
+    log = parts[0] == "geom"
+    if log:
+        parts = parts[1:]
+    if len(parts) != 2:
+        raise ParameterError(f"--vary {text!r}: expects LO:HI")
+    lo, hi = (_floats(x, f"--vary {name}")[0] for x in parts)
+    if not lo < hi:
+        raise ParameterError(f"--vary {text!r}: the range is empty; give LO < HI")
+    if log and lo <= 0:
+        raise ParameterError(f"--vary {text!r}: a log-uniform range needs LO > 0")
+    return name, (lo, hi, log)
+
+
+# ------------------------------------------------------------------ the study
+@dataclass(frozen=True)
+class Study:
+    """Everything that defines a study (and its fingerprint).
+
+    Either ``axes`` (a Cartesian grid, dimensions in that order) or
+    ``names`` + ``points`` (a list of points, dimension ``point``).
+    ``base``: parameter overrides applied before the point's values (SI).
+    """
+    model: str = "paper_4dof"
+    base: dict = field(default_factory=dict)
+    axes: tuple = ()
+    names: tuple = ()
+    points: tuple = ()
+    compute: tuple = ("steady",)
+    options: SolverOptions = SolverOptions()
+    tol: float = 1e-7
+    sampling: dict = field(default_factory=dict)
+
+    @property
+    def is_grid(self) -> bool:
+        return bool(self.axes)
+
+    @property
+    def varied(self) -> tuple:
+        return tuple(a.name for a in self.axes) if self.is_grid else tuple(self.names)
+
+    @property
+    def shape(self) -> tuple:
+        return tuple(len(a.values) for a in self.axes) if self.is_grid else (len(self.points),)
+
+    def point_values(self) -> list[tuple]:
+        """All points in C order of the grid (or the list order)."""
+        if not self.is_grid:
+            return [tuple(p) for p in self.points]
+        mesh = np.meshgrid(*[np.array(a.values) for a in self.axes], indexing="ij")
+        flat = [m.ravel() for m in mesh]
+        return [tuple(float(f[i]) for f in flat) for i in range(flat[0].size)]
+
+    def fingerprint(self) -> str:
+        d = {"model": self.model, "base": sorted(self.base.items()), "varied": self.varied,
+             "points": self.point_values(), "compute": sorted(self.compute),
+             "options": asdict(self.options), "tol": self.tol}
+        return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def validate(study: Study):
+    """Check a study before any work; returns ``(model, base ParameterSet)``.
+
+    Raises :class:`ParameterError` for an unknown model parameter or
+    quantity, an empty grid, a value outside a parameter's range, a
+    repeated axis, or ``floquet`` without :mod:`mgtool.periodic`.
+    """
+    from .loading import load_model
+    model = load_model(study.model)
+    p0 = model.default_params().replace(**study.base)
+    bad = [c for c in study.compute if c not in COMPUTE]
+    if bad or not study.compute:
+        raise ParameterError(f"--compute {','.join(study.compute) or '(empty)'}: unknown quantity "
+                             f"{', '.join(bad) or '(none given)'}; choose from {', '.join(COMPUTE)}")
+    if "floquet" in study.compute:
+        _floquet_function()
+    if study.is_grid == bool(study.names or study.points):
+        raise ParameterError("give either grid axes (--grid) or a list of points (--points / --sample), "
+                             "not both and not neither")
+    varied = study.varied
+    if len(set(varied)) != len(varied):
+        raise ParameterError(f"parameter(s) varied twice: {sorted({v for v in varied if varied.count(v) > 1})}")
+    for name in varied:
+        if name not in p0:
+            raise ParameterError(f"unknown parameter {name!r} of model {model.name}; "
+                                 f"parameters: {', '.join(p0)}")
+    if study.is_grid:
+        for a in study.axes:
+            if not a.values:
+                raise ParameterError(f"the axis of {a.name!r} is empty")
+            for v in a.values:
+                p0.specs[a.name].check(v)
+    else:
+        if not study.points:
+            raise ParameterError("the list of points is empty")
+        for pt in study.points:
+            p0.replace(**dict(zip(study.names, pt)))
+    return model, p0
+
+
+def _floquet_function():
+    """The Floquet machinery of :mod:`mgtool.periodic` (issue 5), if present."""
+    if importlib.util.find_spec("mgtool.periodic") is None:
+        raise ParameterError("--compute floquet needs mgtool.periodic (Floquet multipliers, issue 5), "
+                             "which this mgtool does not have; drop floquet from --compute")
+    mod = importlib.import_module("mgtool.periodic")
+    if not hasattr(mod, "PeriodicSolver"):
+        raise ParameterError("--compute floquet: mgtool.periodic has no PeriodicSolver(model, options) "
+                             "with shoot(p, k=, start=) -> orbit.floquet; drop floquet from --compute")
+    return mod.PeriodicSolver
+
+
+# ------------------------------------------------------------------ one point (worker side)
+_CACHE: dict = {}
+_LOCK = threading.Lock()
+
+
+def _analysis(model_spec: str, options: SolverOptions):
+    """The model and its MarginAnalysis, built once per worker (thread)."""
+    key = (model_spec, options, threading.get_ident())
+    with _LOCK:
+        hit = _CACHE.get(key)
+    if hit is None:
+        from .loading import load_model
+        from .margins import MarginAnalysis
+        model = load_model(model_spec)
+        hit = (model, MarginAnalysis(model, options))
+        with _LOCK:
+            _CACHE[key] = hit
+            _CACHE["builds"] = _CACHE.get("builds", 0) + 1
+    return hit
+
+
+def _periodic_solver(model_spec: str, options: SolverOptions):
+    """A PeriodicSolver (mgtool.periodic), built once per worker (thread)."""
+    key = ("floquet", model_spec, options, threading.get_ident())
+    with _LOCK:
+        hit = _CACHE.get(key)
+    if hit is None:
+        model, _ = _analysis(model_spec, options)
+        hit = _floquet_function()(model, options)
+        with _LOCK:
+            _CACHE[key] = hit
+    return hit
+
+
+def _trace(index: int):
+    path = os.environ.get("MGTOOL_SWEEP_TRACE")
+    if path:  # one short O_APPEND write per point: a line is never torn
+        fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        try:
+            os.write(fd, f"{index} {os.getpid()}\n".encode())
+        finally:
+            os.close(fd)
+
+
+def compute_point(model_spec: str, options: SolverOptions, tol: float, base: dict, names: Sequence[str],
+                  values: Sequence[float], compute: Sequence[str], index: int = -1) -> dict:
+    """Evaluate one point; never raises for a computation that fails.
+
+    Returns a record ``{"index", "status", "error", "wall_time", "values":
+    {quantity: float}, "strings": {quantity: str}}`` (SI units, see the
+    ``*_VARS`` tables).  With the environment variable
+    ``MGTOOL_SWEEP_TRACE`` set to a file, a line ``index pid`` is appended
+    when the computation starts (the tests count recomputations with it).
+    """
+    t0 = time.perf_counter()
+    _trace(index)
+    vals, strs = {}, {}
+    try:
+        model, an = _analysis(model_spec, options)
+        p = model.default_params().replace(**dict(base)).replace(**dict(zip(names, values)))
+        ss = an.steady(p, tol=tol)
+        if "steady" in compute:
+            s = ss.summary(model.meshes[0].name)
+            vals.update(mesh_force_min=s["min"], mesh_force_max=s["max"], mesh_force_mean=s["mean"],
+                        mesh_force_rms=s["rms"], separation=float(s["separation"]),
+                        periodic=float(ss.periodic), period=float(ss.period),
+                        period_multiple=float(ss.k_periodic), section_mismatch=float(ss.mismatch))
+        if "margins" in compute:
+            vals.update(_margins(an, p, ss, strs))
+        if "spectrum" in compute:
+            from .spectrum import classify, mesh_force_spectrum
+            c = classify(mesh_force_spectrum(model, ss))
+            vals.update(dominant_harmonic=float(c["dominant"]) if c["dominant"] is not None else math.nan,
+                        dominant_share=c["dominant_share"], band_share=c["band_share"],
+                        subharmonic_share=c["subharmonic_share"])
+            strs["spectrum_kind"] = c["kind"]
+        if "floquet" in compute:
+            # shooting from the steady orbit's section state, period as found
+            orb = _periodic_solver(model_spec, options).shoot(p, k=ss.k_periodic, start=ss.section_state())
+            vals.update(floquet_max_modulus=float(orb.floquet.max_modulus),
+                        floquet_stable=float(bool(orb.floquet.stable)))
+        status, err = "ok", ""
+    except Exception as e:  # noqa: BLE001 - any failure is recorded, the study goes on
+        status, err = "failed", f"{type(e).__name__}: {e}"
+    return {"index": int(index), "status": status, "error": err, "values": vals, "strings": strs,
+            "wall_time": time.perf_counter() - t0}
+
+
+def _margins(an, p, ss, strs) -> dict:
+    """Margins and intersection counts from an existing steady state
+    (the steps of :func:`mgtool.tspdr.evaluate`, without a second steady run)."""
+    from .orbit import count_by_part, self_intersections
+    from .tspdr import focus_split
+    mg, ss = an.margins(p, ss)
+    out = {}
+    for k in an.config.points:
+        out[f"eta_{k}"] = float(mg.eta[k])
+        out[f"eta9_{k}"] = float(mg.signed.get(k, math.nan))
+        out[f"lead_{k}"] = float(mg.lead.get(k, math.nan))
+        out[f"uses_eta_R_{k}"] = float(mg.uses_eta_R[k])
+    sol = ss.solution
+    t_end = sol.t[0] + ss.period * ss.k_periodic
+    sel = sol.t <= t_end + 1e-15
+    Y = np.array(an.f_red.map(int(sel.sum()))(sol.t[sel][None, :], sol.x[sel].T, p.vector(),
+                                               sol.d[sel].T, sol.w_ref))
+    r, l = count_by_part(self_intersections(Y[0], Y[1]), focus_split(an, p, sol.w_ref))
+    out.update(intersections_right=float(r), intersections_left=float(l))
+    strs["motion_mode"] = f"R{r}L{l}"
+    return out
+
+
+def _local_init(model_spec, options):
+    _analysis(model_spec, options)  # build once per worker, before the first point
+
+
+def _local_task(args):
+    return compute_point(*args)
+
+
+# ------------------------------------------------------------------ storage
+def parts_dir(out: str | Path) -> Path:
+    """Where the per-point records of the study written to ``out`` live."""
+    out = Path(out)
+    return out.with_name(out.name + ".parts")
+
+
+def _atomic_write_bytes(path: Path, data: bytes):
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def _read_parts(pdir: Path, n: int) -> dict:
+    done = {}
+    for f in pdir.glob("p*.json"):
+        try:
+            rec = json.loads(f.read_text())
+        except (OSError, ValueError):
+            continue  # cannot happen with atomic writes; recompute it if it does
+        i = rec.get("index", -1)
+        if 0 <= i < n:
+            done[i] = rec
+    return done
+
+
+def _prepare_parts(study: Study, out: Path, meta: dict) -> Path:
+    pdir = parts_dir(out)
+    pdir.mkdir(parents=True, exist_ok=True)
+    head = pdir / "study.json"
+    fp = study.fingerprint()
+    if head.exists():
+        old = json.loads(head.read_text())
+        if old.get("fingerprint") != fp:
+            raise ParameterError(
+                f"{pdir.name} holds the records of a different study (model, parameters, grid, compute "
+                f"or solver options differ); choose another --out or delete {pdir.name} to start anew")
+    else:
+        _atomic_write_bytes(head, json.dumps({"fingerprint": fp, **meta}, indent=1).encode())
+    return pdir
+
+
+# ------------------------------------------------------------------ the dataset
+def _var_table(study: Study, margin_names) -> dict:
+    t = {}
+    if "steady" in study.compute:
+        t.update(STEADY_VARS)
+    if "margins" in study.compute:
+        for k in margin_names:
+            for pat, (u, ln) in MARGIN_VARS.items():
+                t[pat.format(k)] = (u.format(k), ln.format(k))
+        t.update(ORBIT_VARS)
+    if "spectrum" in study.compute:
+        t.update(SPECTRUM_VARS)
+    if "floquet" in study.compute:
+        t.update(FLOQUET_VARS)
+    t["wall_time"] = ("s", "wall time of the point")
+    return t
+
+
+def assemble(study: Study, records: dict, meta: dict):
+    """The study's :class:`xarray.Dataset` from the per-point records
+    (points without a record have ``status = "pending"``)."""
+    import xarray as xr
+    from .loading import load_model
+    from .margins import TSPDR
+    model = load_model(study.model)
+    p0 = model.default_params().replace(**study.base)
+    shape = study.shape
+    n = int(np.prod(shape))
+    table = _var_table(study, tuple(TSPDR().points))
+    strings = ["status", "error"]
+    if "margins" in study.compute:
+        strings.append("motion_mode")
+    if "spectrum" in study.compute:
+        strings.append("spectrum_kind")
+    num = {k: np.full(n, np.nan) for k in table}
+    txt = {k: np.full(n, "", dtype=object) for k in strings}
+    txt["status"][:] = "pending"
+    for i, rec in records.items():
+        for k, v in rec["values"].items():
+            if k in num:
+                num[k][i] = v
+        num["wall_time"][i] = rec["wall_time"]
+        txt["status"][i] = rec["status"]
+        txt["error"][i] = rec["error"]
+        for k, v in rec["strings"].items():
+            if k in txt:
+                txt[k][i] = v
+    if study.is_grid:
+        dims = study.varied
+        coords = {a.name: (a.name, np.array(a.values),
+                           {"units": p0.specs[a.name].unit, "long_name": p0.specs[a.name].description,
+                            "grid": a.spec}) for a in study.axes}
+    else:
+        dims = ("point",)
+        pts = np.array(study.points, float).reshape(n, len(study.names))
+        coords = {"point": ("point", np.arange(n), {"long_name": "point index"})}
+        for j, name in enumerate(study.names):
+            coords[name] = ("point", pts[:, j], {"units": p0.specs[name].unit,
+                                                 "long_name": p0.specs[name].description})
+    data = {}
+    for k, (u, ln) in table.items():
+        attrs = {"units": u, "long_name": ln}
+        if k in ("separation", "periodic", "floquet_stable") or k.startswith("uses_eta_R_"):
+            attrs.update(flag_values="0 1", flag_meanings="no yes")
+        data[k] = (dims, num[k].reshape(shape), attrs)
+    for k in strings:
+        data[k] = (dims, txt[k].astype(str).reshape(shape), {"long_name": STRING_VARS[k]})
+    ds = xr.Dataset(data, coords=coords, attrs=meta)
+    ds.attrs["points_done"] = int(sum(1 for r in records.values()))
+    ds.attrs["points_failed"] = int(sum(1 for r in records.values() if r["status"] != "ok"))
+    ds.attrs["points_total"] = n
+    ds.attrs["complete"] = int(len(records) == n)
+    return ds
+
+
+def write_dataset(ds, out: str | Path):
+    """Write ``ds`` to ``out`` (netCDF-4 via h5netcdf) atomically."""
+    out = Path(out)
+    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent)
+    os.close(fd)
+    try:
+        ds.to_netcdf(tmp, engine="h5netcdf")
+        os.replace(tmp, out)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def _metadata(study: Study, model, p0) -> dict:
+    from . import __version__
+    return {"format": FORMAT, "title": f"mgtool parameter study of model {model.name}",
+            "model": study.model, "model_name": model.name, "mgtool_version": __version__,
+            "compute": ",".join(study.compute), "varied": ",".join(study.varied),
+            "layout": "grid" if study.is_grid else "points",
+            "params": json.dumps(dict(p0)),
+            "params_units": json.dumps({k: p0.specs[k].unit for k in p0}),
+            "solver_options": json.dumps(asdict(study.options)), "steady_tol": study.tol,
+            "sampling": json.dumps(study.sampling), "fingerprint": study.fingerprint(),
+            "units_note": "SI units; each variable's units attribute; flags are 0/1, NaN where not computed"}
+
+
+# ------------------------------------------------------------------ executors
+class _Progress:
+    def __init__(self, total: int, done: int, enabled: bool, stream=None):
+        self.total, self.start_done, self.done, self.failed = total, done, done, 0
+        self.enabled, self.t0, self.last = enabled, time.perf_counter(), 0.0
+        self.stream = stream or sys.stderr
+        self.tty = getattr(self.stream, "isatty", lambda: False)()
+
+    def update(self, rec):
+        self.done += 1
+        self.failed += rec["status"] != "ok"
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        if now - self.last < (0.2 if self.tty else 5.0) and self.done < self.total:
+            return
+        self.last = now
+        el = now - self.t0
+        rate = (self.done - self.start_done) / el if el > 0 else 0.0
+        eta = (self.total - self.done) / rate if rate > 0 else math.inf
+        frac = self.done / self.total
+        bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
+        msg = (f"sweep [{bar}] {self.done}/{self.total} {rate:.2f} pt/s ETA "
+               f"{_hms(eta)} failed {self.failed}")
+        self.stream.write(("\r" + msg) if self.tty else (msg + "\n"))
+        if self.tty and self.done == self.total:
+            self.stream.write("\n")
+        self.stream.flush()
+
+
+def _hms(s):
+    if not math.isfinite(s):
+        return "--:--"
+    s = int(round(s))
+    return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}" if s >= 3600 else f"{s // 60:02d}:{s % 60:02d}"
+
+
+def connect_dask(executor: str, timeout: float = 10.0):
+    """A :class:`distributed.Client` for ``dask://HOST:PORT``, ``tcp://HOST:PORT``
+    or a scheduler file (``PATH.json`` or ``scheduler-file:PATH``).
+
+    Raises :class:`SearchError` when the scheduler cannot be reached."""
+    try:
+        from distributed import Client
+    except ImportError:
+        raise SearchError("--executor dask needs dask[distributed]: pip install mgtool[sweep]") from None
+    try:
+        if executor.startswith("scheduler-file:") or executor.endswith(".json"):
+            path = executor.split(":", 1)[1] if executor.startswith("scheduler-file:") else executor
+            if not Path(path).is_file():
+                raise SearchError(f"Dask scheduler file {path} does not exist")
+            return Client(scheduler_file=path, timeout=timeout)
+        addr = "tcp://" + executor[len("dask://"):] if executor.startswith("dask://") else executor
+        return Client(addr, timeout=timeout)
+    except SearchError:
+        raise
+    except (OSError, TimeoutError) as e:
+        raise SearchError(f"cannot reach the Dask scheduler {executor!r} within {timeout:g} s "
+                          f"({type(e).__name__}: {e}); is it running, host and port right?") from None
+
+
+def _check_executor(executor: str):
+    if executor == "local" or executor.startswith("local:"):
+        return
+    if executor.startswith(("dask://", "tcp://", "tls://", "scheduler-file:")) or executor.endswith(".json"):
+        return
+    raise ParameterError(f"--executor {executor!r} unknown; use local, dask://HOST:PORT, tcp://HOST:PORT "
+                         f"or a scheduler file (PATH.json)")
+
+
+def run_sweep(study: Study, out: str | Path, *, executor: str = "local", workers: int | None = None,
+              progress: bool = True, checkpoint: float = 60.0, client=None):
+    """Run (or resume) ``study``, writing ``out`` and ``<out>.parts/``.
+
+    Parameters
+    ----------
+    study : Study
+    out : path
+        The dataset (netCDF-4).  Written atomically at the end and every
+        ``checkpoint`` seconds (s) while points finish.
+    executor : str
+        ``"local"`` (processes on this machine, ``workers`` of them; default
+        ``min(2, cpu count)``), ``"dask://HOST:PORT"``, ``"tcp://HOST:PORT"``
+        or a scheduler file.
+    client : distributed.Client, optional
+        An existing Dask client (overrides ``executor``).
+
+    Returns
+    -------
+    xarray.Dataset
+        The assembled dataset, also written to ``out``.
+
+    Raises
+    ------
+    ParameterError, SearchError
+        Bad study or unreachable scheduler, before any point is computed.
+    """
+    _check_executor(executor)
+    try:
+        import xarray  # noqa: F401
+        import h5netcdf  # noqa: F401
+    except ImportError:
+        raise ParameterError("mgtool sweep needs xarray and h5netcdf: pip install mgtool[sweep]") from None
+    model, p0 = validate(study)
+    out = Path(out)
+    if not out.parent.is_dir():
+        raise ParameterError(f"output directory {out.parent} does not exist")
+    meta = _metadata(study, model, p0)
+    own_client = False
+    if client is None and executor != "local" and not executor.startswith("local:"):
+        client = connect_dask(executor)  # fails before any work
+        own_client = True
+    pdir = _prepare_parts(study, out, meta)
+    allpts = study.point_values()
+    n = len(allpts)
+    records = _read_parts(pdir, n)
+    todo = [i for i in range(n) if i not in records]
+    prog = _Progress(n, len(records), progress)
+    last_ck = time.perf_counter()
+    names = study.varied
+    base = tuple(sorted(study.base.items()))
+    args = [(study.model, study.options, study.tol, base, names, allpts[i], tuple(study.compute), i)
+            for i in todo]
+
+    def finish(rec):
+        nonlocal last_ck
+        i = rec["index"]
+        rec["point"] = dict(zip(names, allpts[i]))
+        _atomic_write_bytes(pdir / f"p{i:07d}.json", json.dumps(rec).encode())
+        records[i] = rec
+        prog.update(rec)
+        if checkpoint and time.perf_counter() - last_ck > checkpoint:
+            write_dataset(assemble(study, records, meta), out)
+            last_ck = time.perf_counter()
+
+    old_term = None
+    if threading.current_thread() is threading.main_thread():
+        def _term(signum, frame):
+            raise KeyboardInterrupt(f"signal {signum}")
+        old_term = signal.signal(signal.SIGTERM, _term)
+    try:
+        if todo:
+            if client is not None:
+                from distributed import as_completed as dask_completed
+                futs = [client.submit(compute_point, *a, pure=False) for a in args]
+                try:
+                    for f in dask_completed(futs):
+                        finish(f.result())
+                finally:
+                    client.cancel([f for f in futs if not f.done()])
+            else:
+                nw = int(executor.split(":", 1)[1]) if executor.startswith("local:") else \
+                    (workers or min(2, os.cpu_count() or 1))
+                with ProcessPoolExecutor(min(nw, len(todo)), initializer=_local_init,
+                                         initargs=(study.model, study.options)) as ex:
+                    futs = [ex.submit(_local_task, a) for a in args]
+                    try:
+                        for f in as_completed(futs):
+                            finish(f.result())
+                    except BaseException:
+                        for f in futs:
+                            f.cancel()
+                        raise
+    finally:
+        if old_term is not None:
+            signal.signal(signal.SIGTERM, old_term)
+        if own_client:
+            client.close()
+    ds = assemble(study, records, meta)
+    write_dataset(ds, out)
+    return ds
+
+
+def open_study(path: str | Path):
+    """The dataset of a study (loaded into memory, file closed)."""
+    import xarray as xr
+    with xr.open_dataset(path, engine="h5netcdf") as ds:
+        return ds.load()
+
+
+# ------------------------------------------------------------------ plots
+def plot_quantity(ds, var: str, axis: str, path, **sel):
+    """``var`` over one axis (other grid axes fixed by ``sel``: nearest value)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    da = ds[var].sel(**sel, method="nearest") if sel else ds[var]
+    if da.ndim != 1:
+        raise ParameterError(f"{var} has dimensions {da.dims}; fix the other axes to plot it over {axis}")
+    x = ds[axis].values
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    ax.plot(x, da.values, "o-", ms=3)
+    if np.all(x > 0) and x.max() / x.min() > 50:
+        ax.set_xscale("log")
+    ax.set_xlabel(f"{axis} [{ds[axis].attrs.get('units', '')}]")
+    ax.set_ylabel(f"{var} [{ds[var].attrs.get('units', '')}]")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def critical_curves(ds, x: str, y: str, margins: Iterable[str] | None = None) -> dict:
+    """Where each margin's lead time changes sign between neighbouring grid
+    points: ``{name: [(x, y), ...]}`` (linear interpolation of the lead time
+    between the two neighbours; along ``x`` in ``ln x`` for a geometric axis)."""
+    names = margins or [v[5:] for v in ds.data_vars if v.startswith("lead_")]
+    out = {}
+    X, Y = ds[x].values, ds[y].values
+    logx = bool(np.all(X > 0) and X.max() / X.min() > 50)
+    for k in names:
+        L = ds[f"lead_{k}"].transpose(y, x).values
+        pts = []
+        for j in range(len(Y)):
+            for i in range(len(X) - 1):
+                a, b = L[j, i], L[j, i + 1]
+                if np.isfinite(a) and np.isfinite(b) and a * b < 0:
+                    s = a / (a - b)
+                    xc = math.exp(math.log(X[i]) + s * (math.log(X[i + 1]) - math.log(X[i]))) if logx \
+                        else X[i] + s * (X[i + 1] - X[i])
+                    pts.append((float(xc), float(Y[j])))
+        out[k] = pts
+    return out
+
+
+def plot_regime_map(ds, x: str, y: str, path, title: str | None = None):
+    """Regime map over two grid axes: motion mode (intersection counts),
+    dominant harmonic, stability; the critical curves (lead time = 0) on each."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+    X, Y = ds[x].values, ds[y].values
+    logx = bool(np.all(X > 0) and X.max() / X.min() > 50)
+    panels = []
+    if "motion_mode" in ds:
+        modes = ds["motion_mode"].transpose(y, x).values
+        labels = sorted({m for m in modes.ravel() if m})
+        code = np.full(modes.shape, np.nan)
+        for c, lab in enumerate(labels):
+            code[modes == lab] = c
+        panels.append(("motion mode (R right / L left self-intersections)", code, labels))
+    if "dominant_harmonic" in ds:
+        panels.append(("dominant harmonic n of f_mesh", ds["dominant_harmonic"].transpose(y, x).values, None))
+    if "floquet_stable" in ds:
+        panels.append(("stable (Floquet)", ds["floquet_stable"].transpose(y, x).values, ["unstable", "stable"]))
+    elif "periodic" in ds:
+        panels.append(("steady state periodic", ds["periodic"].transpose(y, x).values, ["no", "yes"]))
+    if not panels:
+        raise ParameterError("regime map needs margins, spectrum, steady or floquet in the study")
+    curves = critical_curves(ds, x, y) if any(v.startswith("lead_") for v in ds.data_vars) else {}
+    fig, axs = plt.subplots(1, len(panels), figsize=(5.2 * len(panels), 4.2), squeeze=False)
+    styles = dict(zip("ABCD", ("w-", "k--", "m-.", "c:")))
+    for ax, (lab, Z, cats) in zip(axs[0], panels):
+        if cats is not None:
+            ncat = max(len(cats), 1)
+            cmap = ListedColormap(plt.get_cmap("tab10").colors[:ncat]) if ncat <= 10 else plt.get_cmap("tab20", ncat)
+            norm = BoundaryNorm(np.arange(-0.5, ncat + 0.5), ncat)
+            pc = ax.pcolormesh(X, Y, Z, cmap=cmap, norm=norm, shading="nearest")
+            cb = fig.colorbar(pc, ax=ax, ticks=range(ncat))
+            cb.ax.set_yticklabels(cats)
+        else:
+            pc = ax.pcolormesh(X, Y, Z, cmap="viridis", shading="nearest")
+            fig.colorbar(pc, ax=ax)
+        for k, pts in curves.items():
+            if pts and k in ("A", "B", "C", "D"):
+                Lk = ds[f"lead_{k}"].transpose(y, x).values
+                if np.sum(np.isfinite(Lk)) >= 4 and len(X) > 1 and len(Y) > 1:
+                    ax.contour(X, Y, np.where(np.isfinite(Lk), Lk, np.nan), levels=[0.0],
+                               colors=[styles.get(k, "w-")[0]], linestyles=[
+                                   {"-": "solid", "--": "dashed", "-.": "dashdot", ":": "dotted"}
+                                   [styles.get(k, "w-")[1:]]], linewidths=1.3)
+                xs, ys = zip(*pts)
+                ax.plot(xs, ys, styles.get(k, "w-")[0] + ".", ms=3, label=f"lead_{k} = 0")
+        if logx:
+            ax.set_xscale("log")
+        ax.set_xlabel(f"{x} [{ds[x].attrs.get('units', '')}]")
+        ax.set_ylabel(f"{y} [{ds[y].attrs.get('units', '')}]")
+        ax.set_title(lab, fontsize=9)
+        if curves and any(curves.values()):
+            ax.legend(fontsize=6, loc="best")
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
