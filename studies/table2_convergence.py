@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from pathlib import Path
 
 from mgtool.simulate import SolverOptions
 from mgtool.tspdr import critical_values
@@ -21,7 +22,11 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--xtol", type=float, default=1e-5)
+    ap.add_argument("--out", default="out/table2_convergence")
     args = ap.parse_args(argv)
+    out = Path(args.out); out.mkdir(parents=True, exist_ok=True)
+    lines = ["| margin | critical [kg m^2] | tolerances halved [kg m^2] | relative change |",
+             "|---|---|---|---|"]
     kw = dict(lo=3e-4, hi=4e-3, names=("A",), scan_points=4, eta_R=False) if args.quick else {}
     base = SolverOptions()
     half = SolverOptions(rtol=base.rtol / 2, atol=base.atol / 2)
@@ -34,7 +39,11 @@ def main(argv=None):
         d = abs(w - v.value) / abs(v.value) if not math.isnan(v.value) else math.nan
         worst = max(worst, d) if not math.isnan(d) else worst
         print(f"{k:4s} {v.value:.8g} -> {w:.8g} kg m^2: relative change {d:.2e}")
+        lines.append(f"| {k} | {v.value:.8g} | {w:.8g} | {d:.2e} |")
     print(f"largest relative change {worst:.2e} ({'<' if worst < 1e-4 else '>='} 1e-4)")
+    lines.append(f"\nsearch xtol {args.xtol:g}; rtol {base.rtol:g} -> {half.rtol:g}; "
+                 f"largest relative change {worst:.2e}\n")
+    (out / "convergence.md").write_text("\n".join(lines))
     return 0
 
 
