@@ -1,18 +1,21 @@
 """Event-located integration of a hybrid model (CVODES / IDAS via CasADi).
 
-Scheme.  The motion is integrated in *windows* of a few grid points inside one
-mode (mesh phase x contact state), with one CasADi integrator whose time is
-scaled, ``t = t0 + h*tau``, so the same compiled object serves every window.
-On the window's grid the active guards and the output events are evaluated
-with their exact time derivatives; a cubic Hermite interpolant on each grid
-interval brackets every crossing (including two crossings between two grid
-points), and the crossing is then *located by Newton's method on the
-integrator itself*: integrate from the left grid point to the candidate time,
-evaluate the guard and its derivative, update, until the correction is below
+Scheme.  The motion is integrated in *windows* inside one mode (mesh phase
+x contact state), with one CasADi integrator whose time is scaled,
+``t = t0 + h*tau``, so the same compiled object serves every window; a window
+ends just past the predicted next phase change.  On the window's grid the
+active guards and the output events are evaluated with their exact time
+derivatives; a cubic Hermite interpolant on each grid interval brackets every
+crossing in the guard's direction (including two crossings between two grid
+points).  The crossing is then located by Newton's method (Brent as
+fallback) on the *quintic* Hermite interpolant of the state, built from the
+integrator's grid values and the exact first and second derivatives of the
+flow (evaluated by the compiled model at the interval's ends), to
 ``event_tol``.  At a guard crossing the mode changes and integration restarts
-from the located state; output events (K, L, velocity zeros and extrema, ...)
-are only logged.  The grid is only used to *bracket*; every logged time is a
-root solved to the integrator's tolerance.
+from the located state; guards already crossed in the new mode fire at once;
+output events (K, L, velocity zeros and extrema, ...) are only logged.  The
+grid only brackets; every logged time is a root of the guard along the
+integrated motion.
 
 The Poincare section of the steady-state test is the start of a mesh cycle of
 the first mesh (mesh position crossing 1), which is itself a guard.
