@@ -326,13 +326,15 @@ class PeriodicSolver:
 
     # -- Newton
     def _scale(self, xs, p, w):
-        Y = np.array([self.to_section(p, x, w) for x in xs])
+        _, gv, _, R = self._maps(p)
+        Y = np.asarray(xs) @ R.T
         floor = np.array([self.opts.angle_scale * 1e-3 if i < self.n else self.opts.rate_scale * 1e-3
                           for i in self.keep])
         return np.maximum(np.ptp(Y, axis=0), floor)
 
     def shoot(self, p: ParameterSet, *, k: int = 1, start: SectionState | None = None,
-              transient_cycles: int = 10, tol: float = 1e-10, max_iter: int = 12,
+              transient_cycles: int = 10, tol: float = 1e-10, floor_tol: float = 1e-8,
+              max_iter: int = 12,
               w_ref: float | None = None) -> PeriodicOrbit:
         """Newton on ``P^k(y) - y = 0``.
 
@@ -340,7 +342,9 @@ class PeriodicSolver:
         from the static equilibrium after ``transient_cycles`` mesh cycles.
         Converged when the residual, scaled per component by its range over
         the orbit (as in :func:`mgtool.simulate.steady_state`), is below
-        ``tol``.  Steps that raise the residual are halved (up to 5 times).
+        ``tol``; or, when Newton stops contracting (the integration-accuracy
+        floor), below ``floor_tol``.  Steps that raise the residual are halved
+        (up to 5 times).
         Raises :class:`SolverError` (with the iterates tried) if Newton does
         not converge.
         """
@@ -370,17 +374,14 @@ class PeriodicSolver:
         r = yk - y
         err = float(np.max(np.abs(r) / scale))
         hist.append(err)
-        for it in range(max_iter + 1):
-            M, J, info, jump = self.monodromy(p, run, w, k)
-            if err < tol:
-                break
-            if it == max_iter:
-                break
+        stalled = False
+        M, J, info, jump = self.monodromy(p, run, w, k)
+        while err >= tol and len(hist) <= max_iter and not stalled:
             try:
                 dy = np.linalg.solve(J - np.eye(J.shape[0]), -r)
             except np.linalg.LinAlgError:
-                raise SolverError(f"Newton matrix singular (multiplier 1) at iterate {it}; started "
-                                  f"from {how}")
+                raise SolverError(f"Newton matrix singular (a multiplier at 1) after "
+                                  f"{len(hist) - 1} step(s); started from {how}")
             lam, accepted = 1.0, False
             for _ in range(6):
                 try:
@@ -390,21 +391,25 @@ class PeriodicSolver:
                     continue
                 r2 = yk2 - (y + lam * dy)
                 err2 = float(np.max(np.abs(r2) / scale))
-                if err2 < err or err2 < tol:
+                if err2 < err:
                     accepted = True
                     break
                 lam *= 0.5
             if not accepted:
+                stalled = True  # no step reduces the residual: integration-accuracy floor
                 break
+            stalled = err2 > 0.5 * err  # no longer contracting
             y, yk, T, run, r, err = y + lam * dy, yk2, T2, run2, r2, err2
-            scale = np.maximum(scale, 0.5 * self._scale(run[3], p, w))
             hist.append(err)
-        if not err < tol:
+            M, J, info, jump = self.monodromy(p, run, w, k)
+        converged = err < tol or (stalled and err < floor_tol)
+        if not converged:
             raise SolverError(
                 f"shooting did not converge: scaled residual {err:.3g} > tol {tol:g} after "
                 f"{len(hist) - 1} Newton step(s) (residuals {', '.join(f'{h:.2e}' for h in hist)}); "
-                f"started from {how}, period {k} mesh cycle(s), step halving up to 5 times. "
-                f"The attractor may not be {k}-periodic (try another k, a longer transient, "
+                f"started from {how}, period {k} mesh cycle(s), step halving up to 5 times"
+                + (f", stalled above the accuracy floor {floor_tol:g}" if stalled else "")
+                + f". The attractor may not be {k}-periodic (try another k, a longer transient, "
                 f"or a neighbouring solution as start)")
         x0, d0, ts, xs, ds, ev, secs = run
         fl = floquet(J, M, self.autonomous)
