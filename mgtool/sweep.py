@@ -671,7 +671,7 @@ def _check_executor(executor: str):
 
 
 def run_sweep(study: Study, out: str | Path, *, executor: str = "local", workers: int | None = None,
-              progress: bool = True, checkpoint: float = 60.0, client=None):
+              progress: bool = True, checkpoint: float = 60.0, client=None, connect_timeout: float = 10.0):
     """Run (or resume) ``study``, writing ``out`` and ``<out>.parts/``.
 
     Parameters
@@ -686,6 +686,8 @@ def run_sweep(study: Study, out: str | Path, *, executor: str = "local", workers
         or a scheduler file.
     client : distributed.Client, optional
         An existing Dask client (overrides ``executor``).
+    connect_timeout : float
+        Seconds (s) to wait for the Dask scheduler before :class:`SearchError`.
 
     Returns
     -------
@@ -710,7 +712,7 @@ def run_sweep(study: Study, out: str | Path, *, executor: str = "local", workers
     meta = _metadata(study, model, p0)
     own_client = False
     if client is None and executor != "local" and not executor.startswith("local:"):
-        client = connect_dask(executor)  # fails before any work
+        client = connect_dask(executor, connect_timeout)  # fails before any work
         own_client = True
     pdir = _prepare_parts(study, out, meta)
     allpts = study.point_values()
@@ -814,6 +816,9 @@ def critical_curves(ds, x: str, y: str, margins: Iterable[str] | None = None) ->
         L = ds[f"lead_{k}"].transpose(y, x).values
         pts = []
         for j in range(len(Y)):
+            for i in range(len(X)):
+                if L[j, i] == 0:  # the grid point itself is critical
+                    pts.append((float(X[i]), float(Y[j])))
             for i in range(len(X) - 1):
                 a, b = L[j, i], L[j, i + 1]
                 if np.isfinite(a) and np.isfinite(b) and a * b < 0:
