@@ -1,4 +1,5 @@
-"""Stability-preserving dimension reduction (Step 2 of TSPDR).
+"""Stability-preserving dimension reduction (Step 2 of TSPDR): CCCOI-RM,
+CAP (coordinate-axis projection) and CPP (coordinate-plane projection).
 
 CCCOI-RM (Eqs. 6-8): the bodies are split into complementary clusters S and
 A; each cluster is replaced by its centre of inertia, with Eq. (8) mapping a
@@ -16,7 +17,7 @@ of the model's symbols, so their zeros are events located by the integrator.
 from __future__ import annotations
 
 from itertools import combinations
-from typing import Iterable, Sequence
+from typing import Sequence
 
 import casadi as ca
 
@@ -67,6 +68,27 @@ def cap(model, body: str, prefix: str = "cap"):
     g = sym.ratio[body]
     return {prefix: sym.phi[body] / g, prefix + "_velocity": sym.phidot[body] / g,
             prefix + "_acceleration": sym.alpha[body] / g}
+
+
+def cpp(model, body: str):
+    """Coordinate-plane projection: the 2-D subsystem of one body's angle and
+    rate, the complementary states acting as parameters.
+
+    Returns a CasADi Function ``(q, v, x, t, p, d, w_ref) -> (dq/dt, dv/dt)``
+    (rad/s, rad/s^2): the body's own vector field with its angle ``q`` and
+    rate ``v`` (co-rotating frame) substituted into the full state ``x``,
+    every other entry of ``x`` held as a parameter.  Phase portraits of the
+    subsystem for frozen complements follow from it."""
+    if body not in model.free_bodies:
+        raise ModelError(f"CPP: {body!r} is not a free body; free bodies are {model.free_bodies}")
+    n = model.nx // 2
+    i = model.free_bodies.index(body)
+    q, v = ca.SX.sym("q"), ca.SX.sym("v")
+    x = ca.SX.sym("x", model.nx)
+    xs = ca.vertcat(*[q if k == i else (v if k == n + i else x[k]) for k in range(model.nx)])
+    f = model.f_ode(model._t, xs, model._p, model._d, model._w)
+    return ca.Function(f"cpp_{body}", [q, v, x, model._t, model._p, model._d, model._w],
+                       [f[i], f[n + i]], ["q", "v", "x", "t", "p", "d", "w_ref"], ["dq", "dv"])
 
 
 def partitions(model) -> list[tuple[tuple[str, ...], tuple[str, ...]]]:

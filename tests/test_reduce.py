@@ -7,7 +7,7 @@ from numpy.testing import assert_allclose
 from mgtool import ModelBuilder, Parameter, ModelError
 from mgtool.loading import load_model, mesh_partition
 from mgtool.model import constant_stiffness
-from mgtool.reduce import cap, cccoi_rm, partitions
+from mgtool.reduce import cap, cccoi_rm, cpp, partitions
 
 
 def _eval(model, exprs, x, p, w=10.0, t=0.3):
@@ -86,3 +86,20 @@ def test_partitions_enumerates_all_complementary_splits(paper):
 def test_bad_partition_is_a_clear_error(paper, S, A, word):
     with pytest.raises(ModelError, match=word):
         cccoi_rm(paper, S, A)
+
+
+def test_cpp_is_the_body_subsystem_with_the_rest_frozen():
+    J_a, J_b, k, c = 2.0, 3.0, 100.0, 0.5
+    b = ModelBuilder("two", [Parameter("J", "kg m^2", 1.0, 0, lower_open=True)])
+    b.body("a", J_a); b.body("b", J_b)
+    b.shaft("s", "a", "b", k, c)
+    m = b.build()
+    p = m.default_params()
+    f = cpp(m, "a")
+    x = np.array([0.3, -0.2, 1.5, 0.7])  # the complement (body b) is held at phi_b, phidot_b
+    d = np.zeros(1)
+    q, v = 0.1, -0.4
+    dq, dv = (float(o) for o in f(q, v, x, 0.0, p.vector(), d, 1.0))
+    assert_allclose([dq, dv], [v, -(k * (q - x[1]) + c * (v - x[3])) / J_a], rtol=1e-14)
+    with pytest.raises(ModelError, match="not a free body"):
+        cpp(m, "nope")
