@@ -2,3 +2,4 @@
 from . import cli_modal  # noqa: F401
 from . import cli_tspdr  # noqa: F401
 from . import cli_sweep  # noqa: F401
+from . import cli_periodic  # noqa: F401

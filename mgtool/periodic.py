@@ -121,7 +121,8 @@ def floquet(M_red: np.ndarray, M_full: np.ndarray | None = None, autonomous: boo
     kind = multiplier_type(lead) if mu.size else "none"
     stable = rho < 1 - unit_tol
     if stable:
-        verdict = f"stable: max |mu| = {rho:.6g} (leading multiplier {kind.split(' (')[0]}-type)"
+        verdict = (f"stable: max |mu| = {rho:.6g}; the leading multiplier {lead.real:.6g}"
+                   f"{lead.imag:+.3g}j would leave the unit circle as a {kind}")
     elif rho <= 1 + unit_tol:
         verdict = f"marginal: max |mu| = {rho:.12g} on the unit circle ({kind})"
     else:

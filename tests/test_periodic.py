@@ -196,3 +196,19 @@ def test_no_convergence_is_reported(paper):
     m, ps = paper
     with pytest.raises(SolverError, match="did not converge.*static equilibrium"):
         ps.shoot(m.default_params(), transient_cycles=0, max_iter=1, tol=1e-14, floor_tol=1e-14)
+
+
+def test_cli_periodic(tmp_path, capsys):
+    import json
+    from mgtool.cli import main
+    out = tmp_path / "orbit.json"
+    assert main(["periodic", "--set", "J_l=8.8e-3", "--transient", "0", "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert data["floquet"]["stable"] and data["period"] == pytest.approx(1 / 620.3, rel=1e-3)
+    assert abs(data["floquet"]["trivial"][0][0] - 1) < 1e-7
+    assert [e["kind"] for e in data["events_per_period"] if e["saltation"]] == \
+        ["mesh:separation", "mesh:contact"]
+    assert "stable" in capsys.readouterr().out
+    assert main(["periodic", "--k", "0"]) == 2
+    assert main(["periodic", "--transient", "0", "--max-iter", "0"]) == 1
+    assert "did not converge" in capsys.readouterr().err

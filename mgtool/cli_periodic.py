@@ -1,0 +1,75 @@
+"""Sub-command ``mgtool periodic``: the periodic orbit by shooting and its
+Floquet multipliers.
+
+Newton on the mesh-cycle Poincare map (``--k`` mesh cycles for a period-k
+orbit), started from the static equilibrium after ``--transient`` mesh
+cycles.  Prints the period, the section state, the multipliers and the
+verdict; ``--json`` writes them with units.  Exit 1 when shooting does not
+converge (the message says what was tried), 2 for bad input.
+"""
+from __future__ import annotations
+
+from .cli import _common, _setup, register  # noqa: F401  (_common: the shared options)
+
+PERIODIC_UNITS = {
+    "period": "s (time between sections, k mesh cycles)",
+    "w_ref": "rad/s",
+    "section.twist_*": "rad (relative to the driving body of the first mesh, which is at angle 0)",
+    "section.omega_*": "rad/s (absolute speed)",
+    "floquet.multipliers": "1, [real, imaginary], nontrivial, by decreasing modulus",
+    "floquet.trivial": "1, [real, imaginary] (the time-shift/rigid-rotation multiplier)",
+    "residual": "1 (section mismatch scaled per component by its range on the orbit)",
+    "events_per_period.t": "s (from the section)",
+    "stats.wall_time": "s",
+}
+
+
+def cmd_periodic(args):
+    from . import __version__
+    from .errors import ParameterError
+    from .periodic import PeriodicSolver
+    from .report import write_json
+    model, p, opts = _setup(args)
+    if args.k < 1:
+        raise ParameterError(f"--k {args.k}: the period multiple must be >= 1")
+    if args.transient < 0:
+        raise ParameterError(f"--transient {args.transient}: must be >= 0 mesh cycles")
+    if not args.tol > 0:
+        raise ParameterError(f"--tol {args.tol}: must be > 0")
+    ps = PeriodicSolver(model, opts)
+    orb = ps.shoot(p, k=args.k, transient_cycles=args.transient, tol=args.tol,
+                   max_iter=args.max_iter)
+    fl = orb.floquet
+    print(f"model {model.name}: period-{orb.k} orbit, T = {orb.period:.12g} s "
+          f"({orb.k / orb.period:.6f} mesh cycles per s), {orb.iterations} Newton step(s), "
+          f"residual {orb.residual:.2e}")
+    for nm, v in zip(orb.coordinate_names, orb.y):
+        print(f"  {nm:>16s} = {v: .12e} {'rad' if nm.startswith('twist') else 'rad/s'}")
+    print("Floquet multipliers (nontrivial): " +
+          ", ".join(f"{z.real:.6g}{z.imag:+.6g}j (|{abs(z):.6g}|)" for z in fl.multipliers))
+    if fl.trivial.size:
+        print(f"trivial multiplier (time shift along the orbit): {fl.trivial[0].real:.12f}"
+              f"{fl.trivial[0].imag:+.2e}j")
+    sal = [k for _, k, s in orb.events if s]
+    print(f"events per period: {len(orb.events)} ({len(sal)} with a saltation matrix"
+          + (f": {', '.join(sal)}" if sal else "") + ")")
+    print(f"verdict: {fl.verdict}")
+    if args.json:
+        data = {"mgtool_version": __version__, "units": PERIODIC_UNITS, "params": dict(p),
+                "param_units": {k: p.specs[k].unit for k in p}}
+        data.update(orb.as_dict())
+        data["verdict"] = fl.verdict
+        write_json(data, args.json)
+    return 0
+
+
+@register
+def add(sub, common):
+    sp = sub.add_parser("periodic", help="periodic orbit by shooting, Floquet multipliers, stability")
+    common(sp)
+    sp.add_argument("--k", type=int, default=1, help="period in mesh cycles (default 1)")
+    sp.add_argument("--transient", type=int, default=10,
+                    help="mesh cycles from the static equilibrium before Newton (default 10)")
+    sp.add_argument("--tol", type=float, default=1e-10, help="scaled section residual (default 1e-10)")
+    sp.add_argument("--max-iter", type=int, default=12, help="Newton steps (default 12)")
+    sp.set_defaults(func=cmd_periodic)
