@@ -830,6 +830,17 @@ def critical_curves(ds, x: str, y: str, margins: Iterable[str] | None = None) ->
     return out
 
 
+def _edges(v, log: bool):
+    """Cell edges around grid values (geometric midpoints on a log axis)."""
+    v = np.log(v) if log else np.asarray(v, float)
+    if v.size == 1:
+        e = np.array([v[0] - 0.5, v[0] + 0.5]) if not log else np.array([v[0] - 0.1, v[0] + 0.1])
+    else:
+        mid = 0.5 * (v[1:] + v[:-1])
+        e = np.r_[v[0] - (mid[0] - v[0]), mid, v[-1] + (v[-1] - mid[-1])]
+    return np.exp(e) if log else e
+
+
 def plot_regime_map(ds, x: str, y: str, path, title: str | None = None):
     """Regime map over two grid axes: motion mode (intersection counts),
     dominant harmonic, stability; the critical curves (lead time = 0) on each."""
@@ -856,6 +867,7 @@ def plot_regime_map(ds, x: str, y: str, path, title: str | None = None):
     if not panels:
         raise ParameterError("regime map needs margins, spectrum, steady or floquet in the study")
     curves = critical_curves(ds, x, y) if any(v.startswith("lead_") for v in ds.data_vars) else {}
+    XE, YE = _edges(X, logx), _edges(Y, False)
     fig, axs = plt.subplots(1, len(panels), figsize=(5.2 * len(panels), 4.2), squeeze=False)
     styles = dict(zip("ABCD", ("w-", "k--", "m-.", "c:")))
     for ax, (lab, Z, cats) in zip(axs[0], panels):
@@ -863,22 +875,23 @@ def plot_regime_map(ds, x: str, y: str, path, title: str | None = None):
             ncat = max(len(cats), 1)
             cmap = ListedColormap(plt.get_cmap("tab10").colors[:ncat]) if ncat <= 10 else plt.get_cmap("tab20", ncat)
             norm = BoundaryNorm(np.arange(-0.5, ncat + 0.5), ncat)
-            pc = ax.pcolormesh(X, Y, Z, cmap=cmap, norm=norm, shading="nearest")
+            pc = ax.pcolormesh(XE, YE, Z, cmap=cmap, norm=norm)
             cb = fig.colorbar(pc, ax=ax, ticks=range(ncat))
             cb.ax.set_yticklabels(cats)
         else:
-            pc = ax.pcolormesh(X, Y, Z, cmap="viridis", shading="nearest")
+            pc = ax.pcolormesh(XE, YE, Z, cmap="viridis")
             fig.colorbar(pc, ax=ax)
         for k, pts in curves.items():
-            if pts and k in ("A", "B", "C", "D"):
-                Lk = ds[f"lead_{k}"].transpose(y, x).values
-                if np.sum(np.isfinite(Lk)) >= 4 and len(X) > 1 and len(Y) > 1:
-                    ax.contour(X, Y, np.where(np.isfinite(Lk), Lk, np.nan), levels=[0.0],
-                               colors=[styles.get(k, "w-")[0]], linestyles=[
-                                   {"-": "solid", "--": "dashed", "-.": "dashdot", ":": "dotted"}
-                                   [styles.get(k, "w-")[1:]]], linewidths=1.3)
+            if not pts:
+                continue
+            st = styles.get(k, "w-")
+            rows = [q[1] for q in pts]
+            if len(set(rows)) == len(rows):  # one crossing per row: a curve through them
+                xs, ys = zip(*sorted(pts, key=lambda q: q[1]))
+                ax.plot(xs, ys, st + "o", ms=3, lw=1.4, label=f"lead_{k} = 0")
+            else:  # several crossings in a row: the points only
                 xs, ys = zip(*pts)
-                ax.plot(xs, ys, styles.get(k, "w-")[0] + ".", ms=3, label=f"lead_{k} = 0")
+                ax.plot(xs, ys, st[0] + "o", ms=3, ls="none", label=f"lead_{k} = 0")
         if logx:
             ax.set_xscale("log")
         ax.set_xlabel(f"{x} [{ds[x].attrs.get('units', '')}]")
