@@ -49,7 +49,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from .errors import ParameterError, SearchError
+from .errors import MgtoolError, ParameterError, SearchError
 from .simulate import SolverOptions
 
 COMPUTE = ("steady", "margins", "spectrum", "floquet")
@@ -414,23 +414,18 @@ def compute_point(model_spec: str, options: SolverOptions, tol: float, base: dic
 
 
 def _margins(an, p, ss, strs) -> dict:
-    """Margins and intersection counts from an existing steady state
-    (the steps of :func:`mgtool.tspdr.evaluate`, without a second steady run)."""
-    from .orbit import count_by_part, self_intersections
-    from .tspdr import focus_split
-    mg, ss = an.margins(p, ss)
+    """Margins and intersection counts from an existing steady state."""
+    from .tspdr import evaluate
+    ev = evaluate(an, p, ss=ss)
+    if ev.error:
+        raise MgtoolError(ev.error)
     out = {}
     for k in an.config.points:
-        out[f"eta_{k}"] = float(mg.eta[k])
-        out[f"eta9_{k}"] = float(mg.signed.get(k, math.nan))
-        out[f"lead_{k}"] = float(mg.lead.get(k, math.nan))
-        out[f"uses_eta_R_{k}"] = float(mg.uses_eta_R[k])
-    sol = ss.solution
-    t_end = sol.t[0] + ss.period * ss.k_periodic
-    sel = sol.t <= t_end + 1e-15
-    Y = np.array(an.f_red.map(int(sel.sum()))(sol.t[sel][None, :], sol.x[sel].T, p.vector(),
-                                               sol.d[sel].T, sol.w_ref))
-    r, l = count_by_part(self_intersections(Y[0], Y[1]), focus_split(an, p, sol.w_ref))
+        out[f"eta_{k}"] = float(ev.eta[k])
+        out[f"eta9_{k}"] = float(ev.signed.get(k, math.nan))
+        out[f"lead_{k}"] = float(ev.lead.get(k, math.nan))
+        out[f"uses_eta_R_{k}"] = float(ev.uses_eta_R[k])
+    r, l = ev.intersections
     out.update(intersections_right=float(r), intersections_left=float(l))
     strs["motion_mode"] = f"R{r}L{l}"
     return out

@@ -57,25 +57,27 @@ def _worker_init(model_spec, build_options, options, config, tol):
     _W["tol"] = tol
 
 
-def evaluate(an: MarginAnalysis, p, tol: float = 1e-7, start=None) -> Evaluation:
+def evaluate(an: MarginAnalysis, p, tol: float = 1e-7, start=None, ss=None) -> Evaluation:
     """Margins and intersection counts of the steady orbit at ``p``
-    (``start``: a SectionState of a neighbouring orbit to begin from)."""
+    (``start``: a SectionState of a neighbouring orbit to begin from; ``ss``:
+    a steady state of ``an.steady`` already computed at ``p``)."""
     try:
-        mg, ss = an.margins(p, an.steady(p, tol=tol, start=start))
+        mg, ss = an.margins(p, ss if ss is not None else an.steady(p, tol=tol, start=start))
     except MgtoolError as e:
         nan = {k: math.nan for k in NAMES}
         return Evaluation(float("nan"), nan, nan, nan, {k: False for k in NAMES}, (-1, -1), False, str(e))
+    return Evaluation(float("nan"), mg.eta, mg.signed, mg.lead, mg.uses_eta_R,
+                      motion_mode(an, p, ss), ss.periodic, "", ss.section_state())
+
+
+def motion_mode(an: MarginAnalysis, p, ss) -> tuple[int, int]:
+    """(right, left) self-intersections of one period of the steady orbit."""
     sol = ss.solution
-    # one mesh cycle of the orbit (a closed curve) for the intersection count
-    k = ss.k_periodic
-    t_end = sol.t[0] + ss.period * k
+    t_end = sol.t[0] + ss.period * ss.k_periodic
     sel = sol.t <= t_end + 1e-15
     Y = np.array(an.f_red.map(int(sel.sum()))(sol.t[sel][None, :], sol.x[sel].T, p.vector(),
                                                sol.d[sel].T, sol.w_ref))
-    split = focus_split(an, p, sol.w_ref)
-    pts = self_intersections(Y[0], Y[1])
-    return Evaluation(float("nan"), mg.eta, mg.signed, mg.lead, mg.uses_eta_R, count_by_part(pts, split),
-                      ss.periodic, "", ss.section_state())
+    return count_by_part(self_intersections(Y[0], Y[1]), focus_split(an, p, sol.w_ref))
 
 
 def focus_split(an, p, w):
