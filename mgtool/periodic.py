@@ -399,7 +399,7 @@ class PeriodicSolver:
             if not accepted:
                 stalled = True  # no step reduces the residual: integration-accuracy floor
                 break
-            stalled = err2 > 0.5 * err  # no longer contracting
+            stalled = err2 > 0.5 * err and err2 < floor_tol  # no longer contracting, near the floor
             y, yk, T, run, r, err = y + lam * dy, yk2, T2, run2, r2, err2
             hist.append(err)
             M, J, info, jump = self.monodromy(p, run, w, k)

@@ -212,3 +212,25 @@ def test_cli_periodic(tmp_path, capsys):
     assert main(["periodic", "--k", "0"]) == 2
     assert main(["periodic", "--transient", "0", "--max-iter", "0"]) == 1
     assert "did not converge" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------ brute-force sweep
+def test_detect_period():
+    from mgtool.bifurcation import detect_period
+    Y = np.array([[1.0, 2.0], [3.0, 4.0]] * 8)
+    assert detect_period(Y, 1e-9, 4, np.ones(2)) == 2
+    assert detect_period(np.random.default_rng(0).normal(size=(16, 2)), 1e-6, 4, np.ones(2)) == 0
+
+
+def test_sweep_lands_on_the_shooting_orbit(rattle):
+    """Brute force (transient from the neighbour) and shooting find the same
+    period-1 section state; up- and down-sweeps agree where it is unique."""
+    from mgtool.bifurcation import sweep
+    m, ps = rattle
+    base = m.default_params().replace(T_drag=0.5, c_m=100.0)
+    pts = sweep(m, base, "Omega", [1000.0, 1200.0], solver=ps, transient_cycles=100,
+                record_cycles=8, tol=1e-5)
+    for q in pts:
+        assert q.period == 1 and not q.error
+        orb = ps.shoot(base.replace(Omega=q.value), transient_cycles=30)
+        assert_allclose(q.sections[-1], orb.y, rtol=1e-9, atol=1e-12)
