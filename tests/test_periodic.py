@@ -92,16 +92,16 @@ def _k_ref(pos):
     return K_MAX + (K_MIN - K_MAX) * (pos - 0.94) / 0.06
 
 
-def _monodromy_ref(c):
+def _monodromy_ref(c, omega=OMEGA):
     """Variational equations of J2 phi'' = -r2^2 (k(t) phi + c phi'), scipy DOP853,
     one integration per stiffness piece."""
     pitch = 2 * math.pi / Z
-    T = pitch / OMEGA
+    T = pitch / omega
     corners = [0.0, 1.88 - EPS, 1.94 - EPS, 0.94, 1.0]
     Y = np.eye(2)
     for a, b in zip(corners[:-1], corners[1:]):
         def rhs(t, y):
-            A = np.array([[0.0, 1.0], [-R2 ** 2 * _k_ref(OMEGA * t / pitch) / J2, -R2 ** 2 * c / J2]])
+            A = np.array([[0.0, 1.0], [-R2 ** 2 * _k_ref(omega * t / pitch) / J2, -R2 ** 2 * c / J2]])
             return (A @ y.reshape(2, 2)).ravel()
         s = solve_ivp(rhs, (a * T, b * T), Y.ravel(), method="DOP853", rtol=1e-12, atol=1e-14)
         Y = s.y[:, -1].reshape(2, 2)
@@ -234,3 +234,22 @@ def test_sweep_lands_on_the_shooting_orbit(rattle):
         assert q.period == 1 and not q.error
         orb = ps.shoot(base.replace(Omega=q.value), transient_cycles=30)
         assert_allclose(q.sections[-1], orb.y, rtol=1e-9, atol=1e-12)
+
+
+# ------------------------------------------------------------------ continuation
+def test_continuation_locates_hill_tongue(rattle):
+    """Pseudo-arclength continuation in Omega across the principal tongue:
+    both period doublings, located against the scipy boundaries."""
+    from mgtool.bifurcation import continue_orbit
+    m, ps = rattle
+    c = 60.0
+    rho = lambda om: np.max(np.abs(np.linalg.eigvals(_monodromy_ref(c, om)))) - 1.0
+    ref = [brentq(rho, 4100.0, 4240.0, xtol=1e-9), brentq(rho, 4240.0, 4400.0, xtol=1e-9)]
+    br = continue_orbit(m, _hill_params(m, c), "Omega", 4000.0, 4600.0, solver=ps, ds=0.05)
+    assert br.message.startswith("reached")
+    pd = [b for b in br.bifurcations if b.kind == "period doubling"]
+    assert len(pd) == 2 and len(br.bifurcations) == 2
+    assert_allclose([b.value for b in pd], ref, rtol=1e-7)
+    assert all(abs(b.multiplier + 1) < 1e-7 for b in pd)
+    inside = [q for q in br.points if ref[0] < q.value < ref[1]]
+    assert inside and all(q.n_unstable == 1 for q in inside)
