@@ -402,6 +402,8 @@ class HybridModel:
         self.output_names = list(self.output_exprs)
         self.f_out = self._fn("outputs", ca.vertcat(*self.output_exprs.values()))
         self.f_guard = self._fn("guards", ca.vertcat(self._guards, self.total_derivative(self._guards)))
+        #: d(guards)/dx, for saltation matrices
+        self.f_guard_jac = self._fn("guards_jac_x", ca.jacobian(self._guards, self._x))
         self.marker_kinds = [k for k, _, _ in self._markers]
         self.marker_exprs = [e for _, e, _ in self._markers]
         ratios = ca.vertcat(*[self.ratio_expr[bd.name] for bd in self.bodies])

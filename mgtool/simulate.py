@@ -81,11 +81,16 @@ class OutputEvent:
 
 @dataclass(frozen=True)
 class Event:
+    """A located event: time (s), kind, state, mode text, crossing direction;
+    for a mode change also the guard index and the discrete state after it
+    (``guard = -1``, ``d_after = ()`` for output events)."""
     t: float
     kind: str
     x: np.ndarray
     mode: str
     direction: int = 0
+    guard: int = -1
+    d_after: tuple = ()
 
     def as_dict(self):
         return {"t": self.t, "kind": self.kind, "mode": self.mode}
@@ -425,8 +430,9 @@ class Simulator:
                 ts.extend(T[1:j + 1]); xs.extend(X[:, 1:j + 1].T); ds.extend([d.copy()] * j)
                 ts.append(te); xs.append(xe.copy()); ds.append(d.copy())
             d_old, d = d, np.asarray(nd, float)
+            d_before = d_old  # the mode before this event (the cascade below moves d_old)
             t, x = te, xe
-            events.append(_event(te, kind, xe, m.mode_name(d_old) + "->" + m.mode_name(d), direc))
+            events.append(_event(te, kind, xe, m.mode_name(d_old) + "->" + m.mode_name(d), direc, gi, d))
             if record:
                 ts.append(te); xs.append(xe.copy()); ds.append(d.copy())
             # the flank just crossed is active again in the new mode (other
@@ -443,7 +449,7 @@ class Simulator:
                     break
                 gj, dj, kj, ndj = now[0]
                 d_old, d = d, np.asarray(ndj, float)
-                events.append(_event(te, kj, xe, m.mode_name(d_old) + "->" + m.mode_name(d), dj))
+                events.append(_event(te, kj, xe, m.mode_name(d_old) + "->" + m.mode_name(d), dj, gj, d))
                 if record:
                     ds[-1] = d.copy()  # the zero-duration mode leaves no sample
                 masked = (gj, masked[1])
@@ -456,7 +462,7 @@ class Simulator:
                         f"backlash, more mesh damping c_m, or raise max_events_per_period",
                         t=te, mode=m.mode_name(d), state=xe)
                 ev_count, ev_budget_t = 0, te
-            if m.meshes and d[0] != d_old[0]:
+            if m.meshes and d[0] != d_before[0]:
                 secs.append((te, xe.copy(), qsum.copy()))
                 qsum = np.zeros(nq)
                 n_sec += 1
@@ -485,10 +491,10 @@ class Simulator:
         return 1.0 / abs(self.model.mesh_frequency(p, w_ref))
 
 
-def _event(t, kind, x, mode, direction):
+def _event(t, kind, x, mode, direction, guard=-1, d_after=()):
     x = np.array(x, float)
     x.setflags(write=False)
-    return Event(float(t), kind, x, mode, int(direction))
+    return Event(float(t), kind, x, mode, int(direction), int(guard), tuple(float(v) for v in d_after))
 
 
 # ------------------------------------------------------------------ steady state
