@@ -1,0 +1,66 @@
+"""Sub-command ``mgtool continue``: pseudo-arclength continuation of the
+periodic orbit in one parameter (``mgtool.bifurcation.continue_orbit``), with
+the located bifurcations and a plot of the largest multiplier modulus."""
+from __future__ import annotations
+
+import math
+
+from .cli import _common, _setup, register
+from .errors import ParameterError
+
+
+def cmd_continue(args):
+    from .bifurcation import continue_orbit
+    from .periodic import PeriodicSolver
+    from .report import write_json
+    model, p, opts = _setup(args)
+    try:
+        lo, hi = (float(v) for v in args.range.split(":"))
+    except ValueError:
+        raise ParameterError(f"--range expects START:STOP, got {args.range!r}") from None
+    if args.param not in p:
+        raise ParameterError(f"unknown continuation parameter {args.param!r}; parameters: {', '.join(p)}")
+    p.specs[args.param].check(lo), p.specs[args.param].check(hi)
+    br = continue_orbit(model, p, args.param, lo, hi, k=args.k, ds=args.ds, max_steps=args.max_steps,
+                        solver=PeriodicSolver(model, opts))
+    unit = p.specs[args.param].unit
+    print(f"{len(br.points)} orbits from {args.param} = {br.points[0].value:.6g} to "
+          f"{br.points[-1].value:.6g} {unit}; {br.message}")
+    for b in br.bifurcations:
+        print(f"  {b.kind} at {args.param} = {b.value:.9g} {unit} (multiplier {b.multiplier:.6g})")
+    if args.json:
+        write_json({"model": model.name, "param": args.param, "unit": unit, "k": br.k,
+                    "units": {"value": unit, "period": "s", "max_modulus": "1"},
+                    "points": [{"value": q.value, "period": q.period, "max_modulus": q.max_modulus,
+                                "n_unstable": q.n_unstable} for q in br.points],
+                    "bifurcations": [{"kind": b.kind, "value": b.value,
+                                      "multiplier": [b.multiplier.real, b.multiplier.imag]}
+                                     for b in br.bifurcations],
+                    "message": br.message}, args.json)
+    if args.plot:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        fig, ax = plt.subplots(figsize=(7, 3.5))
+        ax.plot([q.value for q in br.points], [q.max_modulus for q in br.points], ".-")
+        for b in br.bifurcations:
+            ax.axvline(b.value, ls=":", color="C3")
+            ax.annotate(b.kind, (b.value, 1.0), fontsize=8, rotation=90, va="bottom")
+        ax.axhline(1.0, color="k", lw=0.5)
+        ax.set_xlabel(f"{args.param} [{unit}]"); ax.set_ylabel("largest |multiplier|")
+        fig.tight_layout(); fig.savefig(args.plot, dpi=110); plt.close(fig)
+        print(f"plot written to {args.plot}")
+    return 0 if math.isfinite(br.points[-1].value) else 1
+
+
+@register
+def add(sub, common):
+    sp = sub.add_parser("continue", help="pseudo-arclength continuation of the periodic orbit")
+    _common(sp)
+    sp.add_argument("--param", required=True, help="continuation parameter")
+    sp.add_argument("--range", required=True, help="START:STOP of the parameter (SI)")
+    sp.add_argument("--k", type=int, default=1, help="period in mesh cycles (default 1)")
+    sp.add_argument("--ds", type=float, default=0.02, help="initial arclength step (scaled, default 0.02)")
+    sp.add_argument("--max-steps", type=int, default=200, help="continuation steps (default 200)")
+    sp.add_argument("--plot", metavar="PATH.png", help="largest multiplier modulus along the branch")
+    sp.set_defaults(func=cmd_continue)
