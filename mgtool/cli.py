@@ -1,4 +1,5 @@
-"""Command line: ``mgtool simulate | margins | critical | modal | spectrum``.
+"""Command line: ``mgtool simulate | margins | critical | modal | spectrum |
+sweep | periodic | continue``.
 
 Exit codes: 0 success, 2 bad input (parameter, range, model, option),
 1 a computation that failed (the message says where and what to try).
