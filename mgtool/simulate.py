@@ -223,7 +223,6 @@ class Simulator:
         self.f_ev = model._fn("events", ca.vertcat(E, model.total_derivative(E)))
         G = model._guards
         self.ng = G.shape[0]
-        self._phase_guard = [kind.startswith("phase") for _, kind in model.guard_info]
         # everything needed on the grid, in one mapped call: guards, events,
         # their rates, and first/second derivatives of states and quadratures
         td = model.total_derivative
@@ -380,10 +379,7 @@ class Simulator:
             g0, gd0 = m.eval_guards(t, x, p, d, w_ref)
             h = min(window, t_end - t)
             for gi, direc, _, _ in act:
-                # phase guards move almost linearly in time; the flank guards
-                # oscillate, and a linear forecast of them would only cut
-                # windows short
-                if self._phase_guard[gi] and direc * gd0[gi] > 0 and direc * g0[gi] < 0:
+                if direc * gd0[gi] > 0 and direc * g0[gi] < 0:
                     h = min(h, -g0[gi] / gd0[gi] * 1.02 + 0.5 * spacing)
             X, Q = self._integrate(x, t, h, d, pv, w_ref)
             T = t + h * self._tau
