@@ -41,6 +41,8 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from .simulate import _quintic_basis
+
 from .errors import MgtoolError, ParameterError
 
 
@@ -174,14 +176,6 @@ def _flow_derivatives(model):
     return model.output_function({"xdot": ode, "xddot": model.total_derivative(ode)})
 
 
-def _quintic(s):
-    s2, s3 = s * s, s * s * s
-    s4, s5 = s3 * s, s3 * s2
-    return (1 - 10 * s3 + 15 * s4 - 6 * s5, s - 6 * s3 + 8 * s4 - 3 * s5,
-            0.5 * (s2 - 3 * s3 + 3 * s4 - s5), 10 * s3 - 15 * s4 + 6 * s5,
-            -4 * s3 + 7 * s4 - 3 * s5, 0.5 * (s3 - 2 * s4 + s5))
-
-
 def resample(solution, times, outputs=("mesh_force",)) -> dict[str, np.ndarray]:
     """States and named outputs of a solution at arbitrary times.
 
@@ -225,7 +219,7 @@ def resample(solution, times, outputs=("mesh_force",)) -> dict[str, np.ndarray]:
         raise MgtoolError("resample: a mode change between two samples is not recorded "
                           "(the solution must be recorded with record=True)")
     h = T[j + 1] - T[j]
-    b = _quintic((tu - T[j]) / h)
+    b = _quintic_basis((tu - T[j]) / h)
     Xa, Xb = X[j].T, X[j + 1].T
     xs = (b[0] * Xa + b[1] * h * D1[:, j] + b[2] * h * h * D2[:, j]
           + b[3] * Xb + b[4] * h * D1[:, j + 1] + b[5] * h * h * D2[:, j + 1]).T

@@ -15,7 +15,7 @@ Writes into ``--out`` (default ``out/regime_map``):
 * ``critical.csv``: those critical points, one row per margin and ``T_l``.
 
 Usage: ``python studies/regime_map.py [--out DIR] [--quick] [--nj 40] [--nt 8]
-[--workers 2] [--executor dask://HOST:PORT]``.  ``--quick``: a 3 x 2 grid,
+[--workers 2] [--executor dask://HOST:PORT]``.  ``--quick``: a 2 x 2 grid,
 a few seconds.
 """
 from __future__ import annotations
@@ -31,14 +31,14 @@ from mgtool.sweep import Study, critical_curves, parse_axis, plot_regime_map, ru
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/regime_map")
-    ap.add_argument("--quick", action="store_true", help="3 x 2 grid (a few seconds)")
+    ap.add_argument("--quick", action="store_true", help="2 x 2 grid (a few seconds)")
     ap.add_argument("--nj", type=int, default=40, help="J_l grid points (geometric)")
     ap.add_argument("--nt", type=int, default=8, help="T_l grid points (linear)")
     ap.add_argument("--tl", default="5:40", help="T_l range LO:HI in N m (default 5:40)")
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--executor", default="local")
     args = ap.parse_args(argv)
-    nj, nt = (3, 2) if args.quick else (args.nj, args.nt)
+    nj, nt = (2, 2) if args.quick else (args.nj, args.nt)
     lo, hi = args.tl.split(":")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -5,6 +5,8 @@ import math
 import casadi as ca
 import numpy as np
 import pytest
+
+from study_loader import load_study as _study
 from numpy.testing import assert_allclose
 
 from mgtool.cli import main
@@ -243,15 +245,6 @@ def test_cli_modal_bad_input_exit_2(argv, capsys):
     assert main(argv) == 2
     assert "mgtool: error:" in capsys.readouterr().err
 
-
-def _study(name):
-    import importlib.util
-    from pathlib import Path
-    path = Path(__file__).resolve().parents[1] / "studies" / f"{name}.py"
-    spec = importlib.util.spec_from_file_location(f"study_{name}", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def test_study_table3_4_quick(tmp_path):
