@@ -1,26 +1,31 @@
 """Stability margins distinguishing the motion modes (Step 3 of TSPDR).
 
-Reading of Sect. 3.2 implemented here (the reasoning and its check against
-Table 2 are in docs/margins.md):
+Reading of Sect. 3.2 implemented by default (:data:`TABLE2_READING`; the
+reasoning and its check against Table 2 are in docs/margins.md):
 
 * the reduced coordinate is CCCOI-RM with S = bodies on the driving side of
   the first mesh, A = the rest (Eq. 8 applied);
 * ``K`` and ``L`` are the single-to-double and double-to-single alterations,
-  logged at ``marker_position`` of the stiffness ramps (a model build option);
+  logged at ``marker_position`` of the stiffness ramps (a model build option,
+  default the mid-point);
 * single-pair window: from an ``L`` to the next ``K``; the orbit decays around
   the single-pair focus O1.  ``C`` and ``A`` are the 1st and 2nd zeros of the
   reduced velocity from + to - (turning points in the right part) after ``L``;
 * double-pair window: from ``K`` to the next ``L`` around O2; ``D`` and ``B``
-  are the 1st and 2nd zeros from - to + (left part) after ``K``;
-* points 1-5: the extrema of the reduced velocity inside the window; the
-  energy ``E = v^2`` there is fitted by ``E0 exp(-lambda (t - t1))`` (least
-  squares on ``ln E``), residual reported;
-* Eq. (9): ``eta_X = 1 - E_K/E_X = 1 - exp(-lambda (t_K - t_X))`` (``L`` in
-  place of ``K`` for B, D).  A zero that falls after the alteration gives a
-  negative margin: the margin changes sign at the critical value;
-* Eq. (10): when the ordering of the alteration and the zero flips (``L``
-  before ``D``, Fig. 8), ``eta_R = |v_R|`` (rad/s), the reduced velocity at
-  the first extremum after the zero; reported with ``uses_eta_R``.
+  are the 2nd and 3rd maxima of the reduced velocity after ``K`` (the
+  points where Table 2's margins put them; the text's "velocity zeros",
+  mirroring A and C, is :data:`MIRROR_READING`);
+* points 1-5: the first extrema of the reduced velocity inside the window,
+  those on a stiffness ramp excluded; the energy ``E = v^2`` there is fitted
+  by ``E0 exp(-decay (t - t1))`` (least squares on ``ln E``), residual
+  reported;
+* Eq. (9): ``eta_X = 1 - E_K/E_X = 1 - exp(-decay (t_K - t_X))`` (``L`` in
+  place of ``K`` for B, D).  A point that falls after the alteration gives a
+  negative value (``signed``); the fit-free lead time ``t_K - t_X`` has the
+  same sign and root and is what the critical-value search follows;
+* Eq. (10): when ``D`` falls after ``L`` (Fig. 8, P ahead of Q),
+  ``eta_R = |v_R|`` (rad/s), the reduced velocity at the extremum after the
+  first velocity zero Q following P; reported with ``uses_eta_R``.
 
 Every point is an event located by the integrator (``Solution.events``),
 never a grid sample.
