@@ -55,6 +55,7 @@ class Shaft:
     b: str
     stiffness: ca.SX
     damping: ca.SX
+    cubic: ca.SX = ca.SX(0.0)  # hardening coefficient (N m/rad^3)
 
 
 @dataclass(frozen=True)
@@ -181,10 +182,12 @@ class ModelBuilder:
                 self.reference_speed = ca.SX(kinematic_speed)
         return name
 
-    def shaft(self, name, a, b, stiffness, damping) -> str:
-        """Torsional spring-damper between bodies ``a`` and ``b`` (N m/rad, N m s/rad)."""
+    def shaft(self, name, a, b, stiffness, damping, cubic=0.0) -> str:
+        """Torsional spring-damper between bodies ``a`` and ``b``: torque
+        ``k tw + k3 tw^3 + c tw'`` (k in N m/rad, c in N m s/rad, the optional
+        hardening ``cubic`` k3 in N m/rad^3)."""
         self._check_body(a), self._check_body(b)
-        self.shafts.append(Shaft(name, a, b, ca.SX(stiffness), ca.SX(damping)))
+        self.shafts.append(Shaft(name, a, b, ca.SX(stiffness), ca.SX(damping), ca.SX(cubic)))
         return name
 
     def mesh(self, name, a, b, r_a, r_b, teeth, stiffness, damping,
@@ -307,13 +310,13 @@ class HybridModel:
         out = {}
         diss, param, energy, p_ext = [], [], [], []
         for s in self.shafts:
-            tw = theta[s.a] - theta[s.b]
-            T = s.stiffness * (phi[s.a] - phi[s.b]) + s.damping * (phid[s.a] - phid[s.b])
+            tw = phi[s.a] - phi[s.b]  # = theta_a - theta_b (same kinematic ratio)
+            T = s.stiffness * tw + s.cubic * tw ** 3 + s.damping * (phid[s.a] - phid[s.b])
             torque[s.a] -= T; torque[s.b] += T
             out[f"{s.name}_twist"] = phi[s.a] - phi[s.b]
             out[f"{s.name}_torque"] = T
             diss.append(s.damping * (phid[s.a] - phid[s.b]) ** 2)
-            energy.append(0.5 * s.stiffness * (phi[s.a] - phi[s.b]) ** 2)
+            energy.append(0.5 * s.stiffness * tw ** 2 + 0.25 * s.cubic * tw ** 4)
         self.guard_info = []  # (mesh index, kind of guard) per guard entry
         guards, markers = [], []
         for j, m in enumerate(self.meshes):
