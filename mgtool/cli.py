@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 from .errors import MgtoolError, ModelError, OperatingPointError, ParameterError, SearchError
 from .params import parse_assignments

@@ -24,7 +24,7 @@ multiplied by the base radii in the torque equations (see docs/model.md).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable, Sequence
 
 import casadi as ca
@@ -294,7 +294,7 @@ class HybridModel:
         self.ratio_expr = g
 
     def _equations(self):
-        t, x, d, w, P = self._t, self._x, self._d, self._w, self.builder.p
+        t, x, d, w = self._t, self._x, self._d, self._w
         n = len(self.free_bodies)
         phi, phid, theta, omega = {}, {}, {}, {}
         for bd in self.bodies:

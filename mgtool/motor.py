@@ -17,7 +17,6 @@ from __future__ import annotations
 import math
 
 import casadi as ca
-import numpy as np
 from scipy.optimize import brentq
 
 from .errors import OperatingPointError

@@ -52,7 +52,6 @@ lost when it leaves the unit circle: through +1 (fold, cyclic saddle-node),
 """
 from __future__ import annotations
 
-import math
 import time as _time
 from dataclasses import dataclass, field
 

@@ -6,7 +6,6 @@ into every JSON file.
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import numpy as np

@@ -21,7 +21,7 @@ from .errors import MgtoolError, ParameterError, SearchError
 from .loading import load_model
 from .margins import MarginAnalysis, TSPDR
 from .orbit import count_by_part, self_intersections
-from .search import CriticalValue, find_zero
+from .search import find_zero
 from .simulate import SolverOptions, static_equilibrium
 
 NAMES = ("A", "B", "C", "D")
@@ -106,7 +106,6 @@ def _eval_task(args):
 
 def _search_task(args):
     base, param, name, lo, hi, scan, xtol, use_R = args
-    an = _W["an"]
     cache = {ev.q: ev for ev in scan}
 
     def margin(q):

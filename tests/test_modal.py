@@ -2,7 +2,6 @@
 import json
 import math
 
-import casadi as ca
 import numpy as np
 import pytest
 
@@ -12,7 +11,7 @@ from numpy.testing import assert_allclose
 from mgtool.cli import main
 from mgtool.errors import ParameterError, SearchError
 from mgtool.loading import load_model
-from mgtool.model import ModelBuilder, constant_stiffness, trapezoidal_stiffness
+from mgtool.model import ModelBuilder, trapezoidal_stiffness
 from mgtool.modal import (invert_parameter, linearise, mesh_stiffness, modal_analysis,
                           natural_frequency, stiffness_levels)
 from mgtool.params import Parameter

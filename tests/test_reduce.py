@@ -1,5 +1,4 @@
 """CCCOI-RM, CAP and partitions on cases with known answers."""
-import casadi as ca
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
