@@ -149,7 +149,7 @@ class MarginAnalysis:
 
     def steady(self, p, **kw):
         if kw.get("start") is not None:
-            kw.setdefault("min_periods", 2)
+            kw.setdefault("min_periods", 1)
         return steady_state(self.model, p, self.options, simulator=self.sim,
                             analyse_periods=self.config.analyse_cycles, **kw)
 
