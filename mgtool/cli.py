@@ -28,6 +28,15 @@ def _common(sp):
     sp.add_argument("--method", choices=("cvodes", "idas"), default="cvodes", help="SUNDIALS integrator")
 
 
+def parse_pair(text: str, option: str = "--range") -> tuple[float, float]:
+    """``LO:HI`` of a command-line option as two floats (SI)."""
+    try:
+        lo, hi = (float(v) for v in text.split(":"))
+    except ValueError:
+        raise ParameterError(f"{option} expects LO:HI, got {text!r}") from None
+    return lo, hi
+
+
 def _setup(args):
     from .loading import load_model
     from .simulate import SolverOptions

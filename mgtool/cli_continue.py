@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 
-from .cli import _common, _setup, register
+from .cli import _common, _setup, parse_pair, register
 from .errors import ParameterError
 
 
@@ -14,10 +14,7 @@ def cmd_continue(args):
     from .periodic import PeriodicSolver
     from .report import write_json
     model, p, opts = _setup(args)
-    try:
-        lo, hi = (float(v) for v in args.range.split(":"))
-    except ValueError:
-        raise ParameterError(f"--range expects START:STOP, got {args.range!r}") from None
+    lo, hi = parse_pair(args.range)
     if args.param not in p:
         raise ParameterError(f"unknown continuation parameter {args.param!r}; parameters: {', '.join(p)}")
     p.specs[args.param].check(lo), p.specs[args.param].check(hi)

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import math
 
-from .cli import _common, _setup, register
+from .cli import _common, _setup, parse_pair, register
 from .errors import ParameterError
 
 
@@ -54,10 +54,7 @@ def cmd_critical(args):
     from .report import write_json
     from .tspdr import critical_values
     model, p, opts = _setup(args)
-    try:
-        lo, hi = (float(v) for v in args.range.split(":"))
-    except ValueError:
-        raise ParameterError(f"--range expects LO:HI, got {args.range!r}") from None
+    lo, hi = parse_pair(args.range)
     base = {k: v for k, v in p.items() if v != model.default_params()[k]}
     names = tuple(args.margins.split(","))
     res = critical_values(args.model, base, args.param, lo, hi, names=names,

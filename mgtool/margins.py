@@ -157,6 +157,15 @@ class MarginAnalysis:
         y = np.array(self.f_red(e.t, e.x, sol.params.vector(), self._d_at(sol, e.t), sol.w_ref)).ravel()
         return Point(name, e.t, float(y[0]), float(y[1]))
 
+    def orbit(self, ss, cycles: int = 1):
+        """Reduced twist (rad) and velocity (rad/s) over ``cycles`` mesh
+        cycles of a steady state from :meth:`steady`: ``(t, delta, v)``."""
+        sol = ss.solution
+        sel = sol.t <= sol.t[0] + ss.period * cycles + 1e-15
+        Y = np.array(self.f_red.map(int(sel.sum()))(sol.t[sel][None, :], sol.x[sel].T,
+                                                     sol.params.vector(), sol.d[sel].T, sol.w_ref))
+        return sol.t[sel], Y[0], Y[1]
+
     @staticmethod
     def _d_at(sol, t):
         i = min(np.searchsorted(sol.t, t), len(sol.t) - 1)

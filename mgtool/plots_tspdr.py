@@ -13,16 +13,6 @@ def _plt():
     return plt
 
 
-def reduced_orbit(an, ss, cycles=1):
-    """Reduced twist (rad) and velocity (rad/s) over ``cycles`` mesh cycles."""
-    sol = ss.solution
-    t_end = sol.t[0] + ss.period * cycles
-    sel = sol.t <= t_end + 1e-15
-    Y = np.array(an.f_red.map(int(sel.sum()))(sol.t[sel][None, :], sol.x[sel].T, sol.params.vector(),
-                                               sol.d[sel].T, sol.w_ref))
-    return sol.t[sel], Y[0], Y[1]
-
-
 def plot_margins(res, path):
     """Fig. 11: margins over the search parameter, critical values marked."""
     plt = _plt()
@@ -57,7 +47,7 @@ def plot_orbit_points(an, mg, ss, path, title=""):
     """Figs. 7/8: the reduced orbit with K, L, A-D, R and the fitted extrema,
     and the energy fit of each window."""
     plt = _plt()
-    t, dl, v = reduced_orbit(an, ss, cycles=2)
+    t, dl, v = an.orbit(ss, cycles=2)
     fig, ax = plt.subplots(1, 2, figsize=(11, 4.3))
     ax[0].plot(dl * 1e6, v, lw=0.8, color="0.4")
     for name, pt in mg.points.items():
@@ -94,7 +84,7 @@ def plot_orbit_grid(an, items, path):
     rows = math.ceil(n / cols)
     fig, axs = plt.subplots(rows, cols, figsize=(3.6 * cols, 3.0 * rows), squeeze=False)
     for ax, (label, ss, counts) in zip(axs.flat, items):
-        _, dl, v = reduced_orbit(an, ss, cycles=1)
+        _, dl, v = an.orbit(ss, cycles=1)
         ax.plot(dl * 1e6, v, lw=0.7)
         ax.set_title(f"{label}\nintersections right {counts[0]}, left {counts[1]}", fontsize=8)
         ax.tick_params(labelsize=7)

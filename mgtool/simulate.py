@@ -499,14 +499,14 @@ def _event(t, kind, x, mode, direction, guard=-1, d_after=()):
 
 # ------------------------------------------------------------------ steady state
 def static_equilibrium(model, p: ParameterSet, w_ref: float, t0: float = 0.0,
-                       mesh_stiffness: float | None = None, return_mode: bool = False):
+                       mesh_stiffness: float | Sequence[float] | None = None, return_mode: bool = False):
     """Twists at which every body turns at ``g_k w_ref`` with zero acceleration.
 
     The rigid rotation is fixed by putting the driving body of the first mesh
     at angle 0 (so the motion starts at the start of a mesh cycle).  Meshes
     are taken in drive-side contact, or back-side contact when the static
-    load reverses.  ``mesh_stiffness`` (N/m) replaces every mesh's stiffness
-    law by that constant (the foci O1, O2 of the phase plane; linearisation).
+    load reverses.  ``mesh_stiffness`` (N/m, one value or one per mesh)
+    replaces the meshes' stiffness laws by constants (the foci O1, O2 of the phase plane; linearisation).
     With ``return_mode`` the discrete state is returned too."""
     n = model.nx // 2
     free = model.free_bodies

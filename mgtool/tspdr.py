@@ -72,12 +72,8 @@ def evaluate(an: MarginAnalysis, p, tol: float = 1e-7, start=None, ss=None) -> E
 
 def motion_mode(an: MarginAnalysis, p, ss) -> tuple[int, int]:
     """(right, left) self-intersections of one period of the steady orbit."""
-    sol = ss.solution
-    t_end = sol.t[0] + ss.period * ss.k_periodic
-    sel = sol.t <= t_end + 1e-15
-    Y = np.array(an.f_red.map(int(sel.sum()))(sol.t[sel][None, :], sol.x[sel].T, p.vector(),
-                                               sol.d[sel].T, sol.w_ref))
-    return count_by_part(self_intersections(Y[0], Y[1]), focus_split(an, p, sol.w_ref))
+    _, delta, v = an.orbit(ss, ss.k_periodic)
+    return count_by_part(self_intersections(delta, v), focus_split(an, p, ss.solution.w_ref))
 
 
 def focus_split(an, p, w):
