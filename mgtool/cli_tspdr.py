@@ -42,8 +42,10 @@ def cmd_margins(args):
         print(f"  note: {n}")
     if args.json:
         data = {"model": model.name, "params": dict(p), "periodic": ss.periodic,
+                "state_names": list(model.state_names),
                 "units": {"eta": "1 (Eq. 9); rad/s where uses_eta_R (Eq. 10)", "points.t": "s",
-                          "points.delta": "rad", "points.velocity": "rad/s", "fits.decay": "1/s",
+                          "points.delta": "rad", "points.velocity": "rad/s",
+                          "points.state": "rad, rad/s (state_names)", "fits.decay": "1/s",
                           "lead_time": "s (t_alteration - t_point)"},
                 **mg.as_dict()}
         write_json(data, args.json)

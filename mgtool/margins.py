@@ -52,9 +52,11 @@ class Point:
     t: float
     delta: float  # rad
     velocity: float  # rad/s
+    state: tuple = ()  # the model state there (rad, rad/s; Solution.state_names)
 
     def as_dict(self):
-        return {"name": self.name, "t": self.t, "delta": self.delta, "velocity": self.velocity}
+        return {"name": self.name, "t": self.t, "delta": self.delta, "velocity": self.velocity,
+                "state": list(self.state)}
 
 
 @dataclass(frozen=True)
@@ -155,7 +157,7 @@ class MarginAnalysis:
 
     def _point(self, name, e, sol):
         y = np.array(self.f_red(e.t, e.x, sol.params.vector(), self._d_at(sol, e.t), sol.w_ref)).ravel()
-        return Point(name, e.t, float(y[0]), float(y[1]))
+        return Point(name, e.t, float(y[0]), float(y[1]), tuple(float(v) for v in e.x))
 
     def orbit(self, ss, cycles: int = 1):
         """Reduced twist (rad) and velocity (rad/s) over ``cycles`` mesh

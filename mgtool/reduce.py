@@ -20,6 +20,7 @@ from itertools import combinations
 from typing import Sequence
 
 import casadi as ca
+import numpy as np
 
 from .errors import ModelError
 
@@ -89,6 +90,20 @@ def cpp(model, body: str):
     f = model.f_ode(model._t, xs, model._p, model._d, model._w)
     return ca.Function(f"cpp_{body}", [q, v, x, model._t, model._p, model._d, model._w],
                        [f[i], f[n + i]], ["q", "v", "x", "t", "p", "d", "w_ref"], ["dq", "dv"])
+
+
+def partition_trajectories(model, solution) -> dict:
+    """The reduced coordinate and velocity of every complementary partition
+    over the samples of ``solution``: ``{(S, A): (delta, velocity)}`` (rad,
+    rad/s), the "all possible ways" of the CCCOI transformation."""
+    out = {}
+    sol = solution
+    for S, A in partitions(model):
+        r = cccoi_rm(model, S, A)
+        f = model.output_function({"d": r["reduced"], "v": r["reduced_velocity"]}).map(len(sol.t))
+        Y = np.array(f(sol.t[None, :], sol.x.T, sol.params.vector(), sol.d.T, sol.w_ref))
+        out[(S, A)] = (Y[0], Y[1])
+    return out
 
 
 def partitions(model) -> list[tuple[tuple[str, ...], tuple[str, ...]]]:

@@ -6,7 +6,7 @@ from numpy.testing import assert_allclose
 from mgtool import ModelBuilder, Parameter, ModelError
 from mgtool.loading import load_model, mesh_partition
 from mgtool.model import constant_stiffness
-from mgtool.reduce import cap, cccoi_rm, cpp, partitions
+from mgtool.reduce import cap, cccoi_rm, cpp, partition_trajectories, partitions
 
 
 def _eval(model, exprs, x, p, w=10.0, t=0.3):
@@ -102,3 +102,17 @@ def test_cpp_is_the_body_subsystem_with_the_rest_frozen():
     assert_allclose([dq, dv], [v, -(k * (q - x[1]) + c * (v - x[3])) / J_a], rtol=1e-14)
     with pytest.raises(ModelError, match="not a free body"):
         cpp(m, "nope")
+
+
+def test_partition_trajectories_cover_every_split(paper):
+    from mgtool.simulate import simulate
+    p = paper.default_params()
+    sol = simulate(paper, p, 2e-3)
+    traj = partition_trajectories(paper, sol)
+    assert set(traj) == set(partitions(paper))
+    S, A = ("motor", "gear1"), ("gear2", "load")
+    red = cccoi_rm(paper, S, A)
+    f = paper.output_function({"d": red["reduced"]}).map(len(sol.t))
+    ref = np.array(f(sol.t[None, :], sol.x.T, p.vector(), sol.d.T, sol.w_ref))[0]
+    assert_allclose(traj[(S, A)][0], ref, rtol=1e-14)
+    assert all(len(d) == len(sol.t) for d, v in traj.values())
