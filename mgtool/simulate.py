@@ -626,13 +626,12 @@ class SteadyState:
 def steady_simulator(model, options: SolverOptions = SolverOptions(),
                      output_events: Sequence[OutputEvent] = (), extra_outputs: dict | None = None):
     """A :class:`Simulator` with what :func:`steady_state` reports: the
-    mesh-force extrema as events and the quadratures of mesh force, its
-    square and the power terms.  Build once, reuse across a sweep."""
-    mesh = model.meshes[0].name
-    quads = [f"{mesh}_force", f"{mesh}_force_squared", "power_external", "power_dissipated",
-             "power_parametric"]
-    ext = (OutputEvent(f"{mesh}_force_max", f"{mesh}_force", -1, True),
-           OutputEvent(f"{mesh}_force_min", f"{mesh}_force", +1, True))
+    force extrema of every mesh as events and the quadratures of every mesh
+    force, its square and the power terms.  Build once, reuse across a sweep."""
+    quads = [q for m in model.meshes for q in (f"{m.name}_force", f"{m.name}_force_squared")]
+    quads += ["power_external", "power_dissipated", "power_parametric"]
+    ext = tuple(OutputEvent(f"{m.name}_force_{kind}", f"{m.name}_force", sign, True)
+                for m in model.meshes for kind, sign in (("max", -1), ("min", +1)))
     return Simulator(model, options, tuple(output_events) + ext, extra_outputs, quads)
 
 
