@@ -30,8 +30,6 @@ from typing import Sequence
 import casadi as ca
 import numpy as np
 
-from scipy.optimize import brentq
-
 from .errors import SolverError, MgtoolError
 from .model import BACK, DRIVE, ND
 from .motor import operating_speed
@@ -205,6 +203,10 @@ class Simulator:
         N = options.window_points
         self._F_grid = ca.integrator("win", options.method, dae, 0.0,
                                      list(np.linspace(0, 1, N + 1)[1:]), iopts)
+        # the same without quadratures (run-in sections need none; they cost ~70 % per step)
+        self._F_grid_noq = self._F_grid if not self.quad_names else ca.integrator(
+            "win_noq", options.method, {k: v for k, v in dae.items() if k != "quad"}, 0.0,
+            list(np.linspace(0, 1, N + 1)[1:]), iopts)
         self._tau = np.linspace(0, 1, N + 1)
         # output events: markers of the meshes plus user events on named outputs
         exprs, kinds, dirs = [], [], []
@@ -230,134 +232,238 @@ class Simulator:
         # the interpolant are evaluated on demand, at the ends of an interval
         self._f_grid = ca.Function("on_grid", list(args), [ca.vertcat(G, td(G), E, td(E))]).map(N + 1)
         self._f_flow = ca.Function("flow", list(args),
-                                   [ca.vertcat(model._ode, Qe, td(model._ode), td(Qe))]).map(2)
+                                   [ca.vertcat(model._ode, Qe, td(model._ode), td(Qe))])
         self.extra = (model.output_function(extra), list(extra)) if extra else None
+        self._maps = {}
         self.calls = 0
         self.steps = 0
 
     # -------------------------------------------------------------- basics
-    def _integrate(self, x, t0, h, d, p, w):
+    def _integrate(self, x, t0, h, d, p, w, quadratures=True):
         self.calls += 1
+        F = self._F_grid if quadratures else self._F_grid_noq
         try:
-            r = self._F_grid(x0=x / self.scale, p=np.r_[p, d, w, t0, h])
+            r = F(x0=x / self.scale, p=np.r_[p, d, w, t0, h])
         except RuntimeError as e:
             raise SolverError(
                 f"{self.opts.method.upper()} failed integrating from t = {t0:.9g} s over {h:.3g} s "
                 f"({str(e).splitlines()[-1][:200]}); state {np.array2string(x, precision=4)}. "
                 f"Try a looser rtol/atol, a smaller angle_scale/rate_scale, or check the parameters",
                 t=t0, mode=self.model.mode_name(d), state=x) from e
-        self.steps += int(self._F_grid.stats().get("nsteps", 0))
+        self.steps += int(F.stats().get("nsteps", 0))
         X = np.column_stack([x, np.array(r["xf"]) * self.scale[:, None]])
         nq = len(self.quad_names)
-        Q = np.column_stack([np.zeros(nq), np.array(r["qf"])]) if nq else np.zeros((0, X.shape[1]))
+        if nq and quadratures:
+            Q = np.column_stack([np.zeros(nq), np.array(r["qf"])])
+        else:
+            Q = np.zeros((nq, X.shape[1]))
         return X, Q
+
+    def _mapped(self, fn, k):
+        """``fn`` mapped over at least ``k`` points (sizes 4, 8, 16, ...;
+        compiled once each): ``(mapped function, size)``."""
+        size = 4
+        while size < k:
+            size *= 2
+        key = (fn.name(), size)
+        if key not in self._maps:
+            self._maps[key] = fn.map(size)
+        return self._maps[key], size
+
+    def _eval_many(self, fn, t, X, d, p, w):
+        """``fn`` at the columns of ``X`` (times ``t``) in one mapped call."""
+        k = len(t)
+        F, size = self._mapped(fn, k)
+        if size > k:
+            t = np.r_[t, np.full(size - k, t[-1])]
+            X = np.column_stack([X, np.repeat(X[:, -1:], size - k, axis=1)])
+        return np.array(F(t[None, :], X, p, d, w))[:, :k]
 
     class _Window:
         """Grid data of one window and its quintic Hermite interpolant.
 
-        The flow derivatives (first and second) at the two ends of an interval
-        are evaluated the first time the interval is used."""
+        The flow derivatives (first and second) at the grid points an
+        interpolated interval needs are evaluated once, in one mapped call."""
 
         def __init__(self, sim, T, Y, d, p, w):
             self.sim, self.T, self.Y, self.d, self.p, self.w = sim, T, Y, d, p, w
             self.nx = sim.model.nx
-            self._deriv = {}
+            self.D1 = np.full(Y.shape, np.nan)
+            self.D2 = np.full(Y.shape, np.nan)
 
-        def derivs(self, j):
-            if j not in self._deriv:
-                T, nx = self.T, self.nx
-                A = np.array(self.sim._f_flow(T[None, j:j + 2], self.Y[:nx, j:j + 2], self.p, self.d, self.w))
+        def interval(self, t):
+            return np.clip(np.searchsorted(self.T, t, side="right") - 1, 0, len(self.T) - 2)
+
+        def ensure(self, j):
+            idx = np.unique(np.r_[j, j + 1])
+            idx = idx[np.isnan(self.D1[0, idx])]
+            if idx.size:
+                A = self.sim._eval_many(self.sim._f_flow, self.T[idx], self.Y[:self.nx, idx], self.d, self.p,
+                                        self.w)
                 k = A.shape[0] // 2
-                self._deriv[j] = (A[:k], A[k:])
-            return self._deriv[j]
+                self.D1[:, idx], self.D2[:, idx] = A[:k], A[k:]
 
         def __call__(self, t):
+            """States and quadratures at the times ``t`` (array): shape ``(ny, len(t))``."""
+            t = np.atleast_1d(np.asarray(t, float))
             T = self.T
-            j = min(max(int(np.searchsorted(T, t, side="right")) - 1, 0), len(T) - 2)
+            j = self.interval(t)
+            self.ensure(j)
             h = T[j + 1] - T[j]
-            D1, D2 = self.derivs(j)
             b = _quintic_basis((t - T[j]) / h)
-            return (b[0] * self.Y[:, j] + b[1] * h * D1[:, 0] + b[2] * h * h * D2[:, 0]
-                    + b[3] * self.Y[:, j + 1] + b[4] * h * D1[:, 1] + b[5] * h * h * D2[:, 1])
+            return (b[0] * self.Y[:, j] + b[1] * h * self.D1[:, j] + b[2] * h * h * self.D2[:, j]
+                    + b[3] * self.Y[:, j + 1] + b[4] * h * self.D1[:, j + 1] + b[5] * h * h * self.D2[:, j + 1])
 
-    def _locate(self, fun, idx, win, nx, t_guess, ta, tb, d, p, w):
-        """Zero of component ``idx`` of ``fun`` along the window's interpolant in
-        ``[ta, tb]``: Newton with the exact time derivative, Brent as fallback.
+    def _locate(self, fun, rows, win, ta, tb, t_guess):
+        """Zeros of the components ``rows`` of ``fun`` (values stacked over
+        their time derivatives) along the window's interpolant, each in its own
+        bracket ``[ta, tb]``, all at once: Newton with the exact time
+        derivative, bisection where Newton leaves the bracket.
 
-        The interpolant is quintic Hermite in the integrator's own grid
-        values and the exact first and second derivatives of the flow, so its
-        error is far below the integration tolerance at the default grid.
-        Returns ``(t, y)`` (``y`` = states and quadratures) or ``None``.
-        """
+        The interpolant is quintic Hermite in the integrator's own grid values
+        and the exact first and second derivatives of the flow, so its error
+        is far below the integration tolerance at the default grid.  Returns
+        ``(t, Y, ok)``: times, states and quadratures (columns), and whether a
+        zero was found (the ends of a bracket may not change sign)."""
+        o = self.opts
+        nx = self.model.nx
+        rows = np.asarray(rows, int)
+        K = rows.size
+        cols = np.arange(K)
+        d, p, w = win.d, win.p, win.w
+
         def at(t):
-            y = win(t)
-            v = np.array(fun(t, y[:nx], p, d, w)).ravel()
-            return y, v[idx], v[v.size // 2 + idx]
+            Y = win(t)
+            V = self._eval_many(fun, t, Y[:nx], d, p, w)
+            half = V.shape[0] // 2
+            return Y, V[rows, cols], V[half + rows, cols]
 
-        t = min(max(t_guess, ta), tb)
-        prev = math.inf
-        for it in range(self.opts.max_newton):
-            y, g, gd = at(t)
-            step = -g / gd if gd != 0 else math.inf
-            if abs(step) <= self.opts.event_tol:
-                return t, y
-            if it >= 2 and abs(step) >= 0.5 * abs(prev) and abs(step) < 1e3 * self.opts.event_tol:
-                return t, y  # round-off floor: Newton no longer contracts
-            prev = step
+        t = np.clip(t_guess, ta, tb)
+        done = np.zeros(K, bool)
+        bad = np.zeros(K, bool)
+        prev = np.full(K, np.inf)
+        Y = None
+        for it in range(o.max_newton):
+            Y, g, gd = at(t)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                step = np.where(gd != 0, -g / gd, np.inf)
+            live = ~done & ~bad
+            conv = live & (np.abs(step) <= o.event_tol)
+            floor = live & (it >= 2) & (np.abs(step) >= 0.5 * np.abs(prev)) & (np.abs(step) < 1e3 * o.event_tol)
+            done |= conv | floor  # converged, or at the round-off floor
+            live = ~done & ~bad
             t_new = t + step
-            if not (ta <= t_new <= tb):
+            leave = live & ~((ta <= t_new) & (t_new <= tb))
+            bad |= leave
+            move = live & ~leave
+            prev = np.where(move, step, prev)
+            if not move.any():
                 break
-            t = t_new
-        ga, gb = at(ta)[1], at(tb)[1]
-        if ga == 0:
-            return ta, at(ta)[0]
-        if np.sign(ga) == np.sign(gb):
-            return None
-        tz = brentq(lambda tt: at(tt)[1], ta, tb, xtol=self.opts.event_tol, rtol=1e-15, maxiter=200)
-        return tz, at(tz)[0]
+            t = np.where(move, t_new, t)
+        ok = done.copy()
+        rest = ~done
+        if rest.any():  # bisection inside the bracket
+            a, b = ta.copy(), tb.copy()
+            ga = at(a)[1]
+            gb = at(b)[1]
+            zero_a = rest & (ga == 0)
+            t = np.where(zero_a, a, t)
+            ok |= zero_a
+            bis = rest & ~zero_a & (np.sign(ga) != np.sign(gb))
+            for _ in range(200):
+                if not bis.any() or np.all((b - a)[bis] <= o.event_tol):
+                    break
+                mid = 0.5 * (a + b)
+                gm = at(mid)[1]
+                left = bis & (np.sign(gm) == np.sign(ga))
+                a = np.where(left, mid, a)
+                ga = np.where(left, gm, ga)
+                b = np.where(bis & ~left, mid, b)
+            t = np.where(bis, 0.5 * (a + b), t)
+            ok |= bis
+        if not done.all():
+            Y = win(t)
+        return t, Y, ok
 
     @staticmethod
-    def _hermite_roots(T, G, Gd, direction):
-        """Roots in (t_j, t_j+1] of the cubic Hermite interpolants of ``G``.
+    def _brackets(T, G, Gd, directions):
+        """Crossings in ``(t_j, t_j+1]`` of the cubic Hermite interpolants of
+        the rows of ``G`` (rates ``Gd``) in each row's direction (+1 up, -1
+        down, 0 both), all rows at once.
 
-        Returns ``(interval j, t_root, sign of slope)`` in time order.  Checks
-        interior extrema, so two crossings between grid points are found."""
-        out = []
+        Each grid interval is cut at the cubic's interior extrema into
+        monotone pieces, so two crossings between grid points are found.
+        Returns arrays ``(row, interval, ta, tb, guess, slope sign)`` in time
+        order: ``[ta, tb]`` a monotone piece holding one crossing."""
+        G = np.atleast_2d(G)
+        Gd = np.atleast_2d(Gd)
         h = np.diff(T)
-        g0, g1, d0, d1 = G[:-1], G[1:], Gd[:-1] * h, Gd[1:] * h
-        c0, c1 = g0, d0
+        g0, g1, d0, d1 = G[:, :-1], G[:, 1:], Gd[:, :-1] * h, Gd[:, 1:] * h
+        # only intervals that can hold a crossing: a sign change, or ends so
+        # close to zero that the cubic may dip across (|h10|, |h11| <= 4/27)
+        maybe = (np.sign(g0) != np.sign(g1)) | \
+            (np.minimum(np.abs(g0), np.abs(g1)) <= 0.15 * (np.abs(d0) + np.abs(d1)))
+        rows_c, js = np.nonzero(maybe)
+        if rows_c.size == 0:
+            e = np.zeros(0)
+            return np.zeros(0, int), np.zeros(0, int), e, e, e, np.zeros(0, int)
+        g0, g1, d0, d1 = g0[rows_c, js][None], g1[rows_c, js][None], d0[rows_c, js][None], d1[rows_c, js][None]
+        directions = np.asarray(directions)[rows_c]
+        c1 = d0
         c2 = -3 * g0 - 2 * d0 + 3 * g1 - d1
         c3 = 2 * g0 + d0 - 2 * g1 + d1
-        cand = np.sign(g0) != np.sign(g1)
-        disc = c2 ** 2 - 3 * c3 * c1
         with np.errstate(invalid="ignore", divide="ignore"):
-            for sgn in (-1, 1):
-                s = np.where(np.abs(c3) > 1e-300, (-c2 + sgn * np.sqrt(np.maximum(disc, 0))) / (3 * c3),
-                             -c1 / (2 * c2))
-                ok = (disc >= 0) & (s > 0) & (s < 1)
-                v = c0 + s * (c1 + s * (c2 + s * c3))
-                cand |= ok & (np.sign(v) != np.sign(g0))
-        for j in np.nonzero(cand)[0]:
-            r = np.roots([c3[j], c2[j], c1[j], c0[j]])
-            r = np.sort(r[np.isreal(r)].real)
-            for s in r:
-                if not (0 < s <= 1):
-                    continue
-                slope = c1[j] + s * (2 * c2[j] + 3 * s * c3[j])
-                if direction == 0 or np.sign(slope) == direction:
-                    out.append((j, T[j] + s * h[j], int(np.sign(slope))))
-        return out
+            disc = c2 ** 2 - 3 * c3 * c1
+            sq = np.sqrt(np.maximum(disc, 0))
+            lin = np.abs(c3) <= 1e-300
+            e1 = np.where(lin, -c1 / (2 * c2), (-c2 - sq) / (3 * c3))
+            e2 = np.where(lin, np.nan, (-c2 + sq) / (3 * c3))
+        ext = np.stack([e1, e2])
+        ext = np.where((disc >= 0) & (ext > 0) & (ext < 1), ext, np.nan)
+        ext = np.sort(ext, axis=0)  # nan last
+        knots = np.concatenate([np.zeros((1,) + g0.shape), np.where(np.isnan(ext), 1.0, ext),
+                                np.ones((1,) + g0.shape)])
+        val = g0 + knots * (c1 + knots * (c2 + knots * c3))
+        val[0], val[-1] = g0, g1
+        v0, v1 = val[:-1], val[1:]
+        up = (v0 < 0) & (v1 >= 0)
+        down = (v0 > 0) & (v1 <= 0)
+        dirs = np.asarray(directions)[None, None, :]
+        hit = (up & (dirs >= 0)) | (down & (dirs <= 0))
+        hit &= knots[1:] > knots[:-1]
+        piece, _, c = np.nonzero(hit)
+        row, j = rows_c[c], js[c]
+        if row.size == 0:
+            e = np.zeros(0)
+            return np.zeros(0, int), np.zeros(0, int), e, e, e, np.zeros(0, int)
+        z = np.zeros_like(c)
+        u0, u1 = knots[piece, z, c], knots[piece + 1, z, c]
+        a0, a1 = v0[piece, z, c], v1[piece, z, c]
+        s = u0 + (u1 - u0) * a0 / (a0 - a1)  # regula falsi, then Newton on the cubic
+        C0, C1, C2, C3 = g0[0, c], c1[0, c], c2[0, c], c3[0, c]
+        for _ in range(4):
+            v = C0 + s * (C1 + s * (C2 + s * C3))
+            dv = C1 + s * (2 * C2 + 3 * s * C3)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                s = np.clip(np.where(dv != 0, s - v / dv, s), u0, u1)
+        ta, tb = T[j] + u0 * h[j], T[j] + u1 * h[j]
+        guess = T[j] + s * h[j]
+        sign = np.where(up[piece, z, c], 1, -1)
+        order = np.argsort(guess, kind="stable")
+        return row[order], j[order], ta[order], tb[order], guess[order], sign[order]
 
     # -------------------------------------------------------------- main loop
     def run(self, p: ParameterSet, x0, t0: float, d0, w_ref: float, *, t_end: float = math.inf,
-            sections: int | None = None, record: bool = True, log_outputs: bool = True):
+            sections: int | None = None, record: bool = True, log_outputs: bool = True,
+            quadratures: bool = True):
         """Integrate from ``(t0, x0, d0)`` until ``t_end`` or the ``sections``-th
         Poincare section (start of a mesh cycle of the first mesh).
 
         Returns ``(t, x, d, events, sections)``: samples (grid points and both
         sides of every event), the event log (mode changes always, output
         events if ``log_outputs``), and per section ``(t, x, integrals of the
-        quadratures since the previous section)``.
+        quadratures since the previous section; zeros with ``quadratures=False``,
+        which integrates none)``.
         """
         m, o = self.model, self.opts
         nx, ng, ne, nq = m.nx, self.ng, self.n_ev, len(self.quad_names)
@@ -381,41 +487,38 @@ class Simulator:
             for gi, direc, _, _ in act:
                 if direc * gd0[gi] > 0 and direc * g0[gi] < 0:
                     h = min(h, -g0[gi] / gd0[gi] * 1.02 + 0.5 * spacing)
-            X, Q = self._integrate(x, t, h, d, pv, w_ref)
+            X, Q = self._integrate(x, t, h, d, pv, w_ref, quadratures)
             T = t + h * self._tau
             A = np.array(self._f_grid(T[None, :], X, pv, d, w_ref))
             i = 0
             G, Gd = A[i:i + ng], A[i + ng:i + 2 * ng]; i += 2 * ng
             E, Ed = A[i:i + ne], A[i + ne:i + 2 * ne]
             win = self._Window(self, T, np.vstack([X, Q]), d, pv, w_ref)
-            cands = []
-            for gi, direc, kind, nd in act:
-                for j, tr, _ in self._hermite_roots(T, G[gi], Gd[gi], direc):
-                    if masked and gi == masked[0] and tr <= masked[1]:
-                        continue
-                    cands.append((tr, j, gi, direc, kind, nd))
             best = None
-            for tr, j, gi, direc, kind, nd in sorted(cands, key=lambda c: c[0]):
-                if best is not None and tr > best[1] + spacing:
-                    break
-                loc = self._locate(m.f_guard, gi, win, nx, tr, T[j], T[j + 1], d, pv, w_ref)
-                if loc is not None and (best is None or loc[0] < best[1]):
-                    best = (j, loc[0], gi, direc, kind, nd, loc[1])
+            if act:
+                arows = [gi for gi, _, _, _ in act]
+                r, j, ta, tb, guess, _ = self._brackets(T, G[arows], Gd[arows], [dr for _, dr, _, _ in act])
+                if masked:
+                    keep = ~((np.asarray(arows)[r] == masked[0]) & (guess <= masked[1]))
+                    r, j, ta, tb, guess = r[keep], j[keep], ta[keep], tb[keep], guess[keep]
+                if r.size:
+                    te_all, Ye, ok = self._locate(m.f_guard, np.asarray(arows)[r], win, ta, tb, guess)
+                    if ok.any():
+                        c = int(np.flatnonzero(ok)[np.argmin(te_all[ok])])
+                        gi, direc, kind, nd = act[r[c]]
+                        best = (int(j[c]), float(te_all[c]), gi, direc, kind, nd, Ye[:, c].copy())
             t_stop = T[-1] if best is None else best[1]
             if log_outputs and ne:
-                found = []
-                for k in range(ne):
-                    for j, tr, sg in self._hermite_roots(T, E[k], Ed[k], self.ev_dirs[k]):
-                        if t + 1e-15 < tr <= t_stop:
-                            found.append((tr, j, k, sg))
-                for tr, j, k, sg in sorted(found):
-                    loc = self._locate(self.f_ev, k, win, nx, tr, T[j], min(T[j + 1], t_stop),
-                                       d, pv, w_ref)
-                    if loc is None:
-                        continue
-                    events.append(_event(loc[0], self.ev_kinds[k], loc[1][:nx], m.mode_name(d), sg))
-                    if record:
-                        ts.append(loc[0]); xs.append(loc[1][:nx]); ds.append(d.copy())
+                r, j, ta, tb, guess, sg = self._brackets(T, E, Ed, self.ev_dirs)
+                tb = np.minimum(tb, t_stop)
+                keep = (guess > t + 1e-15) & (ta < tb) & (guess <= t_stop)
+                r, j, ta, tb, guess, sg = r[keep], j[keep], ta[keep], tb[keep], guess[keep], sg[keep]
+                if r.size:
+                    tl, Yl, ok = self._locate(self.f_ev, r, win, ta, tb, guess)
+                    for c in np.flatnonzero(ok & (tl > t + 1e-15) & (tl <= t_stop)):
+                        events.append(_event(tl[c], self.ev_kinds[r[c]], Yl[:nx, c], m.mode_name(d), sg[c]))
+                        if record:
+                            ts.append(float(tl[c])); xs.append(Yl[:nx, c].copy()); ds.append(d.copy())
             if best is None:
                 if record:
                     ts.extend(T[1:]); xs.extend(X[:, 1:].T); ds.extend([d.copy()] * (len(T) - 1))
@@ -558,155 +661,6 @@ def static_equilibrium(model, p: ParameterSet, w_ref: float, t0: float = 0.0,
                       t=t0, mode=model.mode_name(d), state=x)
 
 
-def _shape(model, ratios, x):
-    """Frame-free coordinates (twists relative to the reference body, and
-    rates) of a state ``x`` of shape ``(nx,)`` or ``(nt, nx)``."""
-    x = np.asarray(x, float)
-    n = model.nx // 2
-    free = model.free_bodies
-    ref = model.builder.reference
-    q = x[..., :n]
-    if ref in free:
-        g = np.array([ratios[nm] for nm in free])
-        q = q - g * x[..., free.index(ref), None]
-    return np.concatenate([q, x[..., n:]], axis=-1)
-
-
-@dataclass(frozen=True)
-class SectionState:
-    """A state at a Poincare section, free of the frame: twists relative to
-    the first mesh's driving body (its angle set to 0) and absolute speeds."""
-    twist: np.ndarray
-    speed: np.ndarray
-
-    @classmethod
-    def from_state(cls, model, ratios, x, w_ref):
-        n = model.nx // 2
-        free = model.free_bodies
-        g = np.array([ratios[nm] for nm in free])
-        anchor = model.meshes[0].a
-        q = x[:n] - (g / ratios[anchor]) * x[free.index(anchor)] if anchor in free else x[:n]
-        return cls(np.array(q), x[n:] + g * w_ref)
-
-    def state(self, model, ratios, w_ref):
-        g = np.array([ratios[nm] for nm in model.free_bodies])
-        return np.r_[self.twist, self.speed - g * w_ref]
-
-
-@dataclass(frozen=True)
-class SteadyState:
-    """Steady mesh-periodic motion: the analysed period(s) and their verdict."""
-    solution: Solution
-    periodic: bool
-    period: float
-    periods_run: int
-    k_periodic: int
-    mismatch: float
-    tolerance: float
-    operating_speed: float
-    t_transient: float
-    means: dict  # time means over the analysed cycles of the quadrature outputs
-
-    def section_state(self) -> SectionState:
-        """State at the start of the analysed cycles (to warm-start a neighbour)."""
-        sol = self.solution
-        return SectionState.from_state(sol._model, sol._model.ratios(sol.params), sol.x[0], sol.w_ref)
-
-    def summary(self, mesh: str = "mesh") -> dict:
-        """Mesh-force statistics (N) and separation over the analysed cycles."""
-        sol = self.solution
-        F = sol[f"{mesh}_force"]
-        c = sol.d[:, ND * [m.name for m in sol._model.meshes].index(mesh) + 2]
-        return {"min": float(F.min()), "max": float(F.max()),
-                "mean": self.means[f"{mesh}_force"],
-                "rms": math.sqrt(self.means[f"{mesh}_force_squared"]),
-                "separation": bool(np.any(c != 1))}
-
-
-def steady_simulator(model, options: SolverOptions = SolverOptions(),
-                     output_events: Sequence[OutputEvent] = (), extra_outputs: dict | None = None):
-    """A :class:`Simulator` with what :func:`steady_state` reports: the
-    force extrema of every mesh as events and the quadratures of every mesh
-    force, its square and the power terms.  Build once, reuse across a sweep."""
-    quads = [q for m in model.meshes for q in (f"{m.name}_force", f"{m.name}_force_squared")]
-    quads += ["power_external", "power_dissipated", "power_parametric"]
-    ext = tuple(OutputEvent(f"{m.name}_force_{kind}", f"{m.name}_force", sign, True)
-                for m in model.meshes for kind, sign in (("max", -1), ("min", +1)))
-    return Simulator(model, options, tuple(output_events) + ext, extra_outputs, quads)
-
-
-def steady_state(model, p: ParameterSet, options: SolverOptions = SolverOptions(), *,
-                 output_events: Sequence[OutputEvent] = (), extra_outputs: dict | None = None,
-                 tol: float = 1e-8, max_periods: int = 3000, min_periods: int = 5,
-                 analyse_periods: int = 1, max_period_multiple: int = 4,
-                 simulator: Simulator | None = None, start: "SectionState | None" = None) -> SteadyState:
-    """Integrate from the static equilibrium until the motion repeats.
-
-    The section state (frame-free twists and rates at the start of a mesh
-    cycle) is compared with the one ``k`` cycles earlier, ``k = 1 ..
-    max_period_multiple``; the mismatch is scaled per component by the
-    component's range over the last cycles.  The motion is periodic when the
-    mismatch is below ``tol``; then ``analyse_periods * k`` cycles are
-    integrated again with all output events logged.  If ``max_periods`` pass
-    without that, the last cycles are returned with ``periodic=False`` and
-    the mismatch reached.  ``start`` (a :class:`SectionState` of a
-    neighbouring solution) replaces the static equilibrium as initial state.
-    """
-    wall = _time.perf_counter()
-    if not model.meshes:
-        raise MgtoolError("steady_state needs a model with a gear mesh (the section is a mesh cycle)")
-    sim = simulator or steady_simulator(model, options, output_events, extra_outputs)
-    sim.calls = sim.steps = 0
-    w = operating_speed(model, p)
-    ratios = model.ratios(p)
-    x0 = static_equilibrium(model, p, w) if start is None else start.state(model, ratios, w)
-    d0 = model.initial_mode(x0, p, 0.0, w)
-    t, x, d = 0.0, x0, d0
-    hist = [_shape(model, ratios, x0)]  # shape vectors at sections; x0 is on one
-    ranges = None
-    periodic, k_found, mismatch = False, 1, math.inf
-    n_run = 0
-    # run-in: sections only, nothing recorded
-    while n_run < max_periods:
-        chunk = 1
-        ts, xs, ds, ev, secs = sim.run(p, x, t, d, w, sections=chunk, record=True, log_outputs=False)
-        t, x, d = secs[-1][0], secs[-1][1], ds[-1]
-        n_run += 1
-        rng = np.ptp(_shape(model, ratios, xs), axis=0)
-        ranges = rng if ranges is None else np.maximum(0.5 * ranges, rng)
-        hist.append(_shape(model, ratios, x))
-        if n_run >= min_periods:
-            floor = np.r_[np.full(model.nx // 2, options.angle_scale * 1e-3),
-                          np.full(model.nx // 2, options.rate_scale * 1e-3)]
-            scale = np.maximum(ranges, floor)
-            for k in range(1, max_period_multiple + 1):
-                if len(hist) > k:
-                    mm = float(np.max(np.abs(hist[-1] - hist[-1 - k]) / scale))
-                    if k == 1:
-                        mismatch = mm
-                    if mm < tol:
-                        periodic, k_found, mismatch = True, k, mm
-                        break
-            if periodic:
-                break
-    t_tr = t
-    ts, xs, ds, ev, secs = sim.run(p, x, t, d, w, sections=analyse_periods * k_found,
-                                   record=True, log_outputs=True)
-    period = (secs[-1][0] - t) / (analyse_periods * k_found) if secs else math.nan
-    span = secs[-1][0] - t
-    qtot = np.sum([q for _, _, q in secs], axis=0)
-    means = {nm: float(v / span) for nm, v in zip(sim.quad_names, qtot)}
-    stats = {"integrator_calls": sim.calls, "steps": sim.steps,
-             "wall_time": _time.perf_counter() - wall, "periods_run_in": n_run}
-    msg = (f"periodic with period {k_found} mesh cycle(s) after {n_run} cycles, mismatch {mismatch:.2e} < {tol:g}"
-           if periodic else
-           f"not periodic within {n_run} mesh cycles: section mismatch {mismatch:.2e} > tol {tol:g} "
-           f"(slow transient or non-periodic motion; raise max_periods or inspect the orbit)")
-    sol = Solution.from_run(sim, p, w, (ts, xs, ds, ev, secs), "periodic" if periodic else "not_periodic",
-                            msg, stats)
-    return SteadyState(sol, periodic, period, n_run, k_found, mismatch, tol, w, t_tr, means)
-
-
 def simulate(model, p: ParameterSet, t_end: float, options: SolverOptions = SolverOptions(), *,
              x0=None, output_events: Sequence[OutputEvent] = (), extra_outputs: dict | None = None) -> Solution:
     """Transient from the static equilibrium (or ``x0``) over ``[0, t_end]`` s."""
@@ -718,3 +672,8 @@ def simulate(model, p: ParameterSet, t_end: float, options: SolverOptions = Solv
     run = sim.run(p, x, 0.0, d, w, t_end=t_end)
     stats = {"integrator_calls": sim.calls, "steps": sim.steps, "wall_time": _time.perf_counter() - wall}
     return Solution.from_run(sim, p, w, run, "ok", f"integrated to t = {t_end:g} s", stats)
+
+
+# the steady state lives in mgtool.steady; re-exported here for existing imports
+from .steady import (SectionState, SteadyState, steady_simulator, steady_state,  # noqa: E402,F401
+                     _shape)

@@ -149,15 +149,17 @@ def test_output_events_damped_shaft_no_mesh():
 
 # ====================================================================== brute force
 def _reference_events(m, ss):
-    """Dense scipy solution from the static equilibrium; brute-force event times."""
+    """Dense scipy solution from the start of the analysed cycle (the same
+    state; the trajectory from there is the reference's own); brute-force
+    event times."""
     p = ss.solution.params
     w = ss.operating_speed
     g = np.array([m.ratios(p)[nm] for nm in m.free_bodies])
-    x0 = static_equilibrium(m, p, w)
-    y0 = np.r_[x0[:4], x0[4:] + g * w]  # absolute angles and speeds (t = 0)
+    t0, t1 = ss.solution.t[0], ss.solution.t[0] + ss.period
+    x0 = ss.solution.x[0]
+    y0 = np.r_[x0[:4] + g * w * t0, x0[4:] + g * w]  # absolute angles and speeds at t0
     f, _ = paper_rhs(p)
-    t0, t1 = ss.t_transient, ss.t_transient + ss.period
-    r = solve_ivp(f, (0.0, t1 + 0.01 * ss.period), y0, method="LSODA", rtol=1e-13, atol=1e-16,
+    r = solve_ivp(f, (t0, t1 + 0.01 * ss.period), y0, method="LSODA", rtol=1e-13, atol=1e-16,
                   dense_output=True, max_step=ss.period / 20)
     assert r.success
     pitch = 2 * math.pi / p["z_1"]

@@ -224,12 +224,20 @@ def test_detect_period():
 
 def test_sweep_lands_on_the_shooting_orbit(rattle):
     """Brute force (transient from the neighbour) and shooting find the same
-    period-1 section state; up- and down-sweeps agree where it is unique."""
+    period-1 section state; up- and down-sweeps agree where it is unique.
+
+    Not checked: the down-sweep's point at 1000 rad/s, started from the
+    rattling orbit at 1200 rad/s.  It lies near a basin boundary: measured,
+    the previous event locator landed on the period-1 orbit at rtol 1e-10 and
+    on a rattling motion (4 contact changes per cycle, no period within 8)
+    at rtol 1e-12; the batched locator the other way round."""
     from mgtool.bifurcation import sweep
     m, ps = rattle
     base = m.default_params().replace(T_drag=0.5, c_m=100.0)
     pts = sweep(m, base, "Omega", [1000.0, 1200.0], solver=ps, transient_cycles=100,
                 record_cycles=8, tol=1e-5)
+    pts = [q for q in pts if not (q.direction == "backward" and q.value == 1000.0)]
+    assert len(pts) == 3
     for q in pts:
         assert q.period == 1 and not q.error
         orb = ps.shoot(base.replace(Omega=q.value), transient_cycles=30)

@@ -179,7 +179,7 @@ def test_bilateral_reference_goes_negative_where_teeth_separate(model, steady):
         g = np.array([model.ratios(p)[nm] for nm in model.free_bodies])
         x0 = static_equilibrium(model, p, w)
         f, F = paper_rhs(p)
-        t0 = ss.t_transient
+        t0 = 25 * ss.period  # scipy's own run-in: 25 mesh cycles (multiplier < 0.5)
         r = solve_ivp(f, (0, t0 + ss.period), np.r_[x0[:4], x0[4:] + g * w], method="LSODA",
                       rtol=1e-10, atol=1e-13, dense_output=True, max_step=ss.period / 20)
         tt = t0 + np.arange(2000) / 2000 * ss.period

@@ -42,10 +42,10 @@ def scipy_mesh_force_stats(model, ss, n_grid=4000, rtol=1e-11):
     """min, max, mean of the mesh force over the last period from scipy."""
     p = ss.solution.params
     w = ss.operating_speed
-    y0 = absolute_state(model, p, w, static_equilibrium(model, p, w), 0.0)
+    t0, P = ss.solution.t[0], ss.period
+    y0 = absolute_state(model, p, w, ss.solution.x[0], t0)
     f, F = paper_rhs(p)
-    t0, P = ss.t_transient, ss.period
-    r = solve_ivp(f, (0.0, t0 + P), y0, method="LSODA", rtol=rtol, atol=rtol * 1e-3,
+    r = solve_ivp(f, (t0, t0 + P), y0, method="LSODA", rtol=rtol, atol=rtol * 1e-3,
                   dense_output=True, max_step=P / 20)
     assert r.success, r.message
     tt = t0 + np.arange(n_grid) / n_grid * P  # the period's end point is not double-counted
@@ -205,7 +205,7 @@ def test_mesh_force_decomposition(model, ss3):
 
 def test_simulate_follows_the_same_trajectory(model):
     p = model.default_params()
-    ss = steady_state(model, p)
+    ss = steady_state(model, p, method="run_in")  # the transient from the static equilibrium
     t_end = ss.t_transient - 0.3 * ss.period  # not at a mode change
     sol = simulate(model, p, t_end)
     assert sol.status == "ok"

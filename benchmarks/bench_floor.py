@@ -1,0 +1,160 @@
+"""Benchmark: mgtool's steady-state work in *floor periods*.
+
+The floor is measured here, in this process: one mesh period of the paper
+model integrated by raw CasADi CVODES in **one call**, with the same
+right-hand side (the model's own equations, the discrete state computed from
+the state inside the right-hand side) and the same tolerances as mgtool's
+defaults (``SolverOptions()``: rtol 1e-10, atol 1e-10 on states scaled by
+1e-6 rad and 1e-3 rad/s), from a state on the steady orbit, over the steady
+period.  Every figure is then printed as a multiple of that time, so the
+numbers are comparable across machines (and on a busy machine, where both
+slow down together).
+
+Run from the repository root::
+
+    python benchmarks/bench_floor.py [--repeat 5] [--sweep] [--critical]
+
+Figures (the issue's targets in brackets):
+
+* cold steady state at J_l = 3e-4 [<= 6] and 7.5e-3 (tooth separation) [<= 10]:
+  ``steady_state(model, p)`` from the static equilibrium, simulator compiled
+  beforehand (the compile time is printed apart);
+* warm steady state from a neighbour 1 % away (its section state and
+  Jacobian) [<= 3];
+* ``MarginAnalysis(model).margins(p)``, cold [<= 8];
+* ``--sweep``: the 400-point sweep, steady + margins, 2 workers [<= 1000];
+* ``--critical``: the full Table 2 search (``mgtool critical``) [<= 250];
+* the run-in (``method="run_in"``) for comparison.
+
+Timing.  In-process figures are measured in CPU time of this process
+(``time.process_time``), which a busy machine disturbs far less than wall
+time: each is the best of ``--repeat`` runs, and the floor is re-measured
+right before each figure (best of ``repeat`` calls) and the pair's ratio
+printed.  The sweep and the search run on worker processes: they are
+timed in wall time against the wall-time floor (say so when quoting them).
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import tempfile
+import time
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from mgtool.loading import load_model
+from mgtool.margins import MarginAnalysis
+from mgtool.simulate import SolverOptions
+from mgtool.steady import mode_from_state, steady_simulator, steady_state
+
+
+class Floor:
+    """One mesh period by raw CVODES, one call, same RHS and tolerances."""
+
+    def __init__(self, model, p, options: SolverOptions):
+        ss = steady_state(model, p, options)
+        self.x0, self.T = ss.solution.x[0], ss.period
+        t, x = model._t, model._x
+        f = model.f_ode(t, x, model._p, mode_from_state(model), model._w)
+        n = model.nx // 2
+        self.scale = np.r_[np.full(n, options.angle_scale), np.full(n, options.rate_scale)]
+        z = ca.SX.sym("z", model.nx)
+        fz = ca.substitute(f, x, z * ca.DM(self.scale)) / ca.DM(self.scale)
+        fz = ca.substitute(ca.substitute(fz, model._p, ca.DM(p.vector())), model._w, ca.DM(ss.solution.w_ref))
+        self.F = ca.integrator("floor", options.method, {"x": z, "t": t, "ode": fz}, 0.0, self.T,
+                               {"abstol": options.atol, "reltol": options.rtol, "max_num_steps": 200000})
+        self.best = math.inf
+
+    def measure(self, n=5, clock=time.process_time):
+        best = math.inf
+        for _ in range(n):
+            t0 = clock()
+            self.F(x0=self.x0 / self.scale)
+            best = min(best, clock() - t0)
+        self.steps = int(self.F.stats()["nsteps"])
+        self.best = best
+        return best
+
+
+def best_of(fn, repeat, clock=time.process_time):
+    best, out = math.inf, None
+    for _ in range(repeat):
+        t0 = clock()
+        out = fn()
+        best = min(best, clock() - t0)
+    return best, out
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--sweep", action="store_true", help="also the 400-point sweep (2 workers)")
+    ap.add_argument("--critical", action="store_true", help="also the full Table 2 search")
+    args = ap.parse_args(argv)
+    model = load_model("paper_4dof")
+    opts = SolverOptions()
+    base = model.default_params()
+    t0 = time.perf_counter()
+    sim = steady_simulator(model, opts)
+    steady_state(model, base, opts, simulator=sim)
+    print(f"compile (simulator + section map, once per model and options): {time.perf_counter() - t0:.3f} s")
+    rows = []
+    floors = {}
+    for J in (3e-4, 7.5e-3):
+        p = base.replace(J_l=J)
+        fl = Floor(model, p, opts)
+        fl.measure(3 * args.repeat)
+        floors[J] = fl
+        print(f"floor at J_l = {J:g}: {1e3 * fl.best:.2f} ms for one mesh period ({fl.steps} CVODES steps)")
+
+    def figure(name, J, fn, target):
+        fl = floors[J]
+        fl.measure(args.repeat)
+        t, out = best_of(fn, args.repeat)
+        rows.append((name, t, t / fl.best, target))
+        return out
+
+    for J, target in ((3e-4, 6), (7.5e-3, 10)):
+        p = base.replace(J_l=J)
+        ss = figure(f"cold steady state, J_l = {J:g}", J, lambda: steady_state(model, p, opts, simulator=sim),
+                    target)
+        print(f"  J_l = {J:g}: {ss.method}, {ss.periods_run} map evaluations; {ss.method_note}")
+        figure(f"run-in steady state, J_l = {J:g} (old default)", J,
+               lambda: steady_state(model, p, opts, simulator=sim, method="run_in"), None)
+        q = base.replace(J_l=J * 1.01)
+        nb = steady_state(model, q, opts, simulator=sim)
+        figure(f"warm steady state, J_l = {J:g} from {J * 1.01:g}", J,
+               lambda: steady_state(model, p, opts, simulator=sim, start=nb.section_state(),
+                                    jacobian=nb.jacobian), 3)
+    an = MarginAnalysis(model, opts)
+    p = base.replace(J_l=3e-4)
+    an.margins(p)
+    figure("margins, cold, J_l = 3e-4", 3e-4, lambda: an.margins(p), 8)
+    if args.sweep:
+        from mgtool.sweep import Study, parse_axis, run_sweep
+        study = Study("paper_4dof", {}, (parse_axis("J_l=geom:5e-5:5e-2:400"),), compute=("steady", "margins"))
+        with tempfile.TemporaryDirectory() as d:
+            t0 = time.perf_counter()
+            run_sweep(study, Path(d) / "bench.nc", workers=2, progress=False, checkpoint=0)
+            t = time.perf_counter() - t0
+        fw = floors[3e-4].measure(args.repeat, time.perf_counter)
+        rows.append(("400-point sweep, steady + margins, 2 workers (wall)", t, t / fw, 1000))
+    if args.critical:
+        from mgtool.tspdr import critical_values
+        t0 = time.perf_counter()
+        critical_values()
+        t = time.perf_counter() - t0
+        fw = floors[3e-4].measure(args.repeat, time.perf_counter)
+        rows.append(("mgtool critical (full Table 2 search, 2 processes, wall)", t, t / fw, 250))
+    print()
+    print(f"{'figure':62s} {'time [s]':>9s} {'floor periods':>14s} {'target':>7s}")
+    for name, t, r, target in rows:
+        tt = "" if target is None else f"<= {target}"
+        ok = "" if target is None else ("  met" if r <= target else "  NOT met")
+        print(f"{name:62s} {t:9.4f} {r:14.1f} {tt:>7s}{ok}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,679 @@
+"""Steady (section-periodic) motion: Newton shooting by default, run-in as fallback.
+
+Section.  The Poincare section is the start of a cycle of the *section
+mesh* (the first mesh), taken every ``section_cycles`` of its cycles: one for a
+single mesh, the train's fundamental period for several (from the tooth
+counts, :meth:`HybridModel.train_period` where the model provides it).  A
+state on the section is written in frame-free coordinates
+(:class:`SectionCoordinates`): the twists of the free bodies relative to the
+section mesh's driving body (whose own twist is identically 0 there and is
+dropped when that body is free) and the absolute speeds.
+
+Newton (``method="newton"``, the default).  The fixed point ``P(y) = y`` of the
+section map is found by Newton's method with a cheap Jacobian:
+
+* the map ``P`` used by the iterates is the *mode-free* flow: the same
+  equations with the discrete state (tooth, stiffness phase, contact) computed
+  inside the right-hand side from the state, integrated with the driving
+  body's angle as the independent variable from one section to the next in
+  **one CVODES call** (so the section is hit exactly; no event machinery);
+* the starting Jacobian is built from the linearised phases: the product of
+  ``expm(A_k tau_k)`` over the stiffness phases of one cycle (the ramps in
+  three pieces), ``A_k`` the exact CasADi Jacobian at frozen stiffness, so no
+  sensitivities are integrated; it is improved by Broyden updates from the
+  iterates, and a neighbour's final Jacobian can be passed in (warm start);
+* converged when the residual, scaled per component by the component's range
+  over the cycle, is below ``tol``.
+
+The fixed point is then *verified and analysed by the event-located flow*
+(:class:`mgtool.simulate.Simulator`, every mode change and output event
+located): its mismatch after ``k`` sections, scaled the same way, must be
+below ``tol``; if it is not (the mode-free integration crosses the contact
+discontinuities less accurately), chord steps on the event-located map
+follow.  The estimated Floquet multipliers of the converged Jacobian tell
+whether the orbit attracts: an orbit with a multiplier outside the unit circle
+is not the steady state, and the run-in takes over.
+
+Run-in (``method="run_in"``, and the fallback when Newton fails).  Integrate
+from the start state section by section until the section state repeats
+after ``k = 1 .. max_period_multiple`` sections.
+
+The result (:class:`SteadyState`) says which method was used and why.
+"""
+from __future__ import annotations
+
+import math
+import time as _time
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import casadi as ca
+import numpy as np
+
+from .errors import MgtoolError, SolverError
+from .model import DRIVE, BACK, SEPARATED, ND
+from .motor import operating_speed
+from .params import ParameterSet
+from .simulate import OutputEvent, Simulator, Solution, SolverOptions, static_equilibrium
+
+METHODS = ("newton", "run_in")
+
+
+# ------------------------------------------------------------------ coordinates
+def _shape(model, ratios, x):
+    """Frame-free coordinates (twists relative to the reference body, and
+    rates) of a state ``x`` of shape ``(nx,)`` or ``(nt, nx)``."""
+    x = np.asarray(x, float)
+    n = model.nx // 2
+    free = model.free_bodies
+    ref = model.builder.reference
+    q = x[..., :n]
+    if ref in free:
+        g = np.array([ratios[nm] for nm in free])
+        q = q - g * x[..., free.index(ref), None]
+    return np.concatenate([q, x[..., n:]], axis=-1)
+
+
+@dataclass(frozen=True)
+class SectionState:
+    """A state at a Poincare section, free of the frame: twists relative to
+    the first mesh's driving body (its angle set to 0) and absolute speeds."""
+    twist: np.ndarray
+    speed: np.ndarray
+
+    @classmethod
+    def from_state(cls, model, ratios, x, w_ref):
+        n = model.nx // 2
+        free = model.free_bodies
+        g = np.array([ratios[nm] for nm in free])
+        anchor = model.meshes[0].a
+        q = x[:n] - (g / ratios[anchor]) * x[free.index(anchor)] if anchor in free else x[:n]
+        return cls(np.array(q), x[n:] + g * w_ref)
+
+    def state(self, model, ratios, w_ref):
+        g = np.array([ratios[nm] for nm in model.free_bodies])
+        return np.r_[self.twist, self.speed - g * w_ref]
+
+
+class SectionCoordinates:
+    """Frame-free section coordinates ``y`` of one model and parameter set.
+
+    ``y`` holds the twists relative to the driving body of the first mesh
+    (that body's own entry dropped when it is free: it is 0 on the section)
+    and the absolute speeds (rad, rad/s).  ``to_state`` gives the co-rotating
+    state at ``t = 0`` with the driving body at angle 0; ``to_section`` maps a
+    state on any later section back."""
+
+    def __init__(self, model, p: ParameterSet):
+        self.model = model
+        nx = model.nx
+        self.n = n = nx // 2
+        free = model.free_bodies
+        self.anchor = model.meshes[0].a
+        self.autonomous = self.anchor in free
+        g = model.ratios(p)
+        self.ratios = g
+        self.gv = gv = np.array([g[nm] for nm in free])
+        self.keep = [i for i in range(nx) if not (self.autonomous and i == free.index(self.anchor))]
+        R = np.eye(nx)
+        if self.autonomous:
+            a = free.index(self.anchor)
+            R[:n, a] -= gv / g[self.anchor]
+        self.E = np.eye(nx)[:, self.keep]
+        self.R = R[self.keep, :]
+        self.names = tuple(f"twist_{free[i]}" if i < n else f"omega_{free[i - n]}" for i in self.keep)
+
+    def to_state(self, y, w):
+        return self.E @ np.asarray(y, float) - np.r_[np.zeros(self.n), self.gv * w]
+
+    def to_section(self, x, w):
+        return self.R @ np.asarray(x, float) + (np.r_[np.zeros(self.n), self.gv * w])[self.keep]
+
+    def section_state(self, y, w) -> SectionState:
+        return SectionState.from_state(self.model, self.ratios, self.to_state(y, w), w)
+
+    def floor(self, options: SolverOptions):
+        """Smallest scale of each coordinate (1e-3 of the state scales)."""
+        return np.array([options.angle_scale * 1e-3 if i < self.n else options.rate_scale * 1e-3
+                         for i in self.keep])
+
+
+# ------------------------------------------------------------------ mode-free map
+def mode_from_state(model):
+    """Symbolic discrete state ``d(t, x)`` of the model: for each mesh the
+    tooth index, the stiffness phase and the contact state that the state
+    itself implies (Eq. 2 and Eq. 3 are functions of the state)."""
+    d = []
+    for m in model.meshes:
+        u = model.sym.theta[m.a] / (2 * ca.pi / m.teeth)
+        n_tooth = ca.floor(u)
+        pos = u - n_tooth
+        phase = ca.SX(0.0)
+        for ph in m.phases[:-1]:
+            phase = phase + (pos >= ph.end)
+        dr = m.r_a * model.sym.phi[m.a] - m.r_b * model.sym.phi[m.b] - m.error
+        contact = ca.if_else(dr > m.backlash / 2, DRIVE, ca.if_else(dr < -m.backlash / 2, BACK, SEPARATED))
+        d += [n_tooth, phase, contact, ca.SX(0.0)]
+    return ca.vertcat(*d) if d else ca.SX(0, 1)
+
+
+class SectionMap:
+    """The mode-free flow from one section to the next in one CVODES call.
+
+    The independent variable is the angle ``s`` of the first mesh's driving
+    body (rad; its speed stays positive in any running drive): the section
+    after ``cycles`` mesh cycles is then the fixed end ``s = cycles * pitch``.
+    When that body is free its co-rotating angle is replaced by the time
+    ``t`` as a state; when it is speed-prescribed, ``t`` is appended.
+    ``samples`` states per cycle are returned too (for the scales of the
+    convergence test).
+    """
+
+    def __init__(self, model, options: SolverOptions, cycles: int = 1, samples: int = 64):
+        self.model, self.opts, self.cycles = model, options, int(cycles)
+        nx, n = model.nx, model.nx // 2
+        free = model.free_bodies
+        a = model.meshes[0].a
+        self.free_anchor = a in free
+        self.ia = free.index(a) if self.free_anchor else nx
+        scale = np.r_[np.full(n, options.angle_scale), np.full(n, options.rate_scale)]
+        s = ca.SX.sym("s")
+        tscale = ca.SX.sym("tscale")  # time unit of the t state (s): one mesh period
+        nz = nx if self.free_anchor else nx + 1
+        z = ca.SX.sym("z", nz)
+        ga = model.ratio_expr[a]
+        w = model._w
+        ia = self.ia
+        if self.free_anchor:
+            zs = z * ca.DM(np.r_[scale[:ia], 1.0, scale[ia + 1:]])
+            t = zs[ia] * tscale
+            x = ca.vertcat(zs[:ia], s - ga * w * t, zs[ia + 1:])
+        else:
+            x = z[:nx] * ca.DM(scale)
+            t = z[nx] * tscale
+        f = model.f_ode(t, x, model._p, ca.substitute(mode_from_state(model), ca.vertcat(model._t, model._x),
+                                                       ca.vertcat(t, x)), w)
+        omega_a = model.sym.omega[a]
+        omega_a = ca.substitute(omega_a, ca.vertcat(model._t, model._x), ca.vertcat(t, x))
+        if self.free_anchor:
+            dz = ca.vertcat(f[:ia] / scale[:ia], 1.0 / tscale, f[ia + 1:] / scale[ia + 1:]) / omega_a
+        else:
+            dz = ca.vertcat(f / ca.DM(scale), 1.0 / tscale) / omega_a
+        self.scale = scale
+        # the mode-free flow's Jacobian (co-rotating frame), for the Newton matrix
+        fx = model.f_ode(model._t, model._x, model._p, mode_from_state(model), w)
+        self.f_jac = ca.Function("jac_mode_free", [model._t, model._x, model._p, w],
+                                 [ca.jacobian(fx, model._x)])
+        pp = ca.vertcat(model._p, w, tscale, ca.SX.sym("span"))
+        span = pp[-1]
+        # s runs over [0, span] as span * sigma, sigma in [0, 1]
+        sigma = ca.SX.sym("sigma")
+        dz_sig = ca.substitute(dz, s, span * sigma) * span
+        N = max(int(samples) * self.cycles, 2)
+        self.grid = np.linspace(0.0, 1.0, N + 1)
+        iopts = {"abstol": options.atol, "reltol": options.rtol, "max_num_steps": 500000}
+        self._F = ca.integrator("section_map", options.method,
+                                {"x": z, "p": pp, "t": sigma, "ode": dz_sig}, 0.0, list(self.grid[1:]), iopts)
+        self.calls = 0
+        self.steps = 0
+
+    def __call__(self, p: ParameterSet, w: float, coords: SectionCoordinates, y):
+        """``(P(y), T, X)``: the next section's coordinates, the time taken (s)
+        and the states at the samples (rows; co-rotating frame)."""
+        m = self.model
+        pitch = 2 * math.pi / _phase_table(m, p)[0][0]
+        ga = coords.ratios[coords.anchor]
+        tscale = pitch / abs(ga * w)
+        x0 = coords.to_state(y, w)
+        z0 = x0 / self.scale
+        if self.free_anchor:
+            z0[self.ia] = 0.0
+        else:
+            z0 = np.r_[z0, 0.0]
+        span = self.cycles * pitch
+        self.calls += 1
+        try:
+            r = self._F(x0=z0, p=np.r_[p.vector(), w, tscale, span])
+        except RuntimeError as e:
+            raise SolverError(f"{self.opts.method.upper()} failed on the mode-free section map "
+                              f"({str(e).splitlines()[-1][:160]})", t=0.0, mode="mode-free",
+                              state=x0) from e
+        self.steps += int(self._F.stats().get("nsteps", 0))
+        Z = np.column_stack([z0, np.array(r["xf"])]).T
+        nx = m.nx
+        if self.free_anchor:
+            T = Z[:, self.ia] * tscale
+            X = Z * self.scale
+            X[:, self.ia] = self.grid * span - ga * w * T
+        else:
+            T = Z[:, nx] * tscale
+            X = Z[:, :nx] * self.scale
+        self.last = (T, X)
+        return coords.to_section(X[-1], w), float(T[-1]), X
+
+    def jacobian(self, p: ParameterSet, w: float, coords: SectionCoordinates) -> np.ndarray:
+        """Jacobian of the map from the linearised flow along the last
+        evaluated orbit: ``prod expm(A(x_i) dt_i)`` over its samples (``A`` at
+        the sample interval's midpoint state, so tooth separation and the
+        stiffness phases enter with the durations they have on that orbit)."""
+        T, X = self.last
+        tm = 0.5 * (T[1:] + T[:-1])
+        Xm = 0.5 * (X[1:] + X[:-1])
+        F = self.f_jac.map(len(tm))
+        A = np.array(F(tm[None, :], Xm.T, p.vector(), w)).reshape(self.model.nx, len(tm), self.model.nx)
+        M = np.eye(self.model.nx)
+        for i, dt in enumerate(np.diff(T)):
+            M = _expm(A[:, i, :], dt) @ M
+        return coords.R @ M @ coords.E
+
+
+def _section_map(sim: Simulator, cycles: int) -> SectionMap:
+    """The section map of a simulator's model and options, compiled once."""
+    cache = sim.__dict__.setdefault("_section_maps", {})
+    if cycles not in cache:
+        cache[cycles] = SectionMap(sim.model, sim.opts, cycles)
+    return cache[cycles]
+
+
+def _phase_table(model, p: ParameterSet):
+    """Numeric tooth count and phases of every mesh: ``[(teeth, [(start, end,
+    k_start, k_end), ...]), ...]`` (one compiled CasADi call; cached)."""
+    f = model.__dict__.get("_phase_table_fn")
+    if f is None:
+        ex = []
+        for m in model.meshes:
+            ex.append(ca.SX(m.teeth))
+            for ph in m.phases:
+                ex += [ca.SX(ph.start), ca.SX(ph.end), ca.SX(ph.k_start), ca.SX(ph.k_end)]
+        f = model.__dict__["_phase_table_fn"] = ca.Function("phase_table", [model._p], [ca.vertcat(*ex)])
+    v = np.array(f(p.vector())).ravel()
+    out, i = [], 0
+    for m in model.meshes:
+        n = len(m.phases)
+        out.append((v[i], v[i + 1:i + 1 + 4 * n].reshape(n, 4)))
+        i += 1 + 4 * n
+    return out
+
+
+def linearised_jacobian(model, p: ParameterSet, w: float, coords: SectionCoordinates,
+                        cycles: int = 1) -> np.ndarray:
+    """Jacobian of the section map from the linearised stiffness phases.
+
+    Over one cycle of the first mesh, the product of ``expm(A_k tau_k)``:
+    ``A_k`` the exact Jacobian of the flow in drive contact with the first
+    mesh's stiffness frozen at the phase's value (a ramp in three pieces, the
+    other meshes at their mean stiffness), ``tau_k`` the phase's duration at
+    the operating speed; raised to the power ``cycles`` and written in
+    section coordinates.  Tooth separation is not in it (Broyden updates add
+    what the iterates show)."""
+    nx = model.nx
+    pv = p.vector()
+    table = _phase_table(model, p)
+    ga = coords.ratios[coords.anchor]
+    period = 2 * math.pi / table[0][0] / abs(ga * w)
+    d = np.zeros(max(model.nd, 1))
+    d[2::ND] = DRIVE
+    for j, (_, ph) in enumerate(table[1:], start=1):
+        d[ND * j + 3] = float(np.sum((ph[:, 2] + ph[:, 3]) / 2 * (ph[:, 1] - ph[:, 0])))
+    x = np.zeros(nx)
+    M = np.eye(nx)
+    for start, end, k0, k1 in table[0][1]:
+        dur = (end - start) * period
+        pieces = 1 if k0 == k1 else 3
+        for q in range(pieces):
+            d[3] = k0 + (k1 - k0) * (q + 0.5) / pieces
+            A = np.array(model.f_jac(0.0, x, pv, d, w))
+            M = _expm(A, dur / pieces) @ M
+    M = np.linalg.matrix_power(M, int(cycles))
+    return coords.R @ M @ coords.E
+
+
+def _expm(A, t):
+    """``expm(A t)`` by eigendecomposition (~50 us for 8 x 8, where scaling and
+    squaring of a stiff ``A t`` takes milliseconds); scipy's ``expm`` when the
+    eigenvectors are ill-conditioned (a defective ``A``)."""
+    lam, V = np.linalg.eig(A)
+    if np.linalg.cond(V) < 1e8:
+        return np.real((V * np.exp(lam * t)) @ np.linalg.inv(V))
+    from scipy.linalg import expm  # deferred: scipy.linalg costs import time
+    return expm(A * t)
+
+
+# ------------------------------------------------------------------ results
+@dataclass(frozen=True)
+class SteadyState:
+    """Steady section-periodic motion: the analysed period(s) and their verdict.
+
+    ``method`` is ``"newton"`` or ``"run_in"``; ``method_note`` says why (the
+    reason of a fallback included); ``periods_run`` counts the sections
+    integrated before the analysed ones (Newton iterates, or run-in cycles);
+    ``jacobian`` is the Newton Jacobian of the section map (section
+    coordinates), to warm-start a neighbour; ``multipliers`` its eigenvalues
+    (estimated Floquet multipliers; ``None`` for the run-in)."""
+    solution: Solution
+    periodic: bool
+    period: float
+    periods_run: int
+    k_periodic: int
+    mismatch: float
+    tolerance: float
+    operating_speed: float
+    t_transient: float
+    means: dict  # time means over the analysed cycles of the quadrature outputs
+    method: str = "run_in"
+    method_note: str = ""
+    jacobian: np.ndarray | None = field(default=None, repr=False, compare=False)
+    multipliers: np.ndarray | None = field(default=None, repr=False, compare=False)
+    section_cycles: int = 1
+
+    def section_state(self) -> SectionState:
+        """State at the start of the analysed cycles (to warm-start a neighbour)."""
+        sol = self.solution
+        return SectionState.from_state(sol._model, sol._model.ratios(sol.params), sol.x[0], sol.w_ref)
+
+    def summary(self, mesh: str | None = None) -> dict:
+        """Mesh-force statistics (N) and separation over the analysed cycles
+        (the first mesh unless ``mesh`` names another)."""
+        sol = self.solution
+        names = [m.name for m in sol._model.meshes]
+        mesh = names[0] if mesh is None else mesh
+        if mesh not in names:
+            raise MgtoolError(f"unknown mesh {mesh!r}; meshes: {', '.join(names)}")
+        F = sol[f"{mesh}_force"]
+        c = sol.d[:, ND * names.index(mesh) + 2]
+        return {"min": float(F.min()), "max": float(F.max()),
+                "mean": self.means[f"{mesh}_force"],
+                "rms": math.sqrt(max(self.means[f"{mesh}_force_squared"], 0.0)),
+                "separation": bool(np.any(c != 1))}
+
+
+def steady_simulator(model, options: SolverOptions = SolverOptions(),
+                     output_events: Sequence[OutputEvent] = (), extra_outputs: dict | None = None):
+    """A :class:`Simulator` with what :func:`steady_state` reports: the
+    force extrema of every mesh as events and the quadratures of every mesh
+    force, its square and the power terms.  Build once, reuse across a sweep
+    (the section map of the Newton iterates is compiled once on it, too)."""
+    quads = [q for m in model.meshes for q in (f"{m.name}_force", f"{m.name}_force_squared")]
+    quads += ["power_external", "power_dissipated", "power_parametric"]
+    ext = tuple(OutputEvent(f"{m.name}_force_{kind}", f"{m.name}_force", sign, True)
+                for m in model.meshes for kind, sign in (("max", -1), ("min", +1)))
+    return Simulator(model, options, tuple(output_events) + ext, extra_outputs, quads)
+
+
+def section_cycles(model, p: ParameterSet, w: float) -> int:
+    """Cycles of the first mesh in one section period: the train's
+    fundamental period where the model provides it (several meshes), else 1."""
+    if len(model.meshes) < 2 or not hasattr(model, "train_period"):
+        return 1
+    tp = model.train_period(p, w)
+    n = getattr(tp, "section_cycles", None)
+    return int(n) if n else 1
+
+
+# ------------------------------------------------------------------ Newton
+@dataclass
+class _NewtonResult:
+    y: np.ndarray
+    B: np.ndarray  # Jacobian of P(y) - y
+    err: float
+    history: list
+    converged: bool
+    reason: str
+    scale: np.ndarray
+
+
+def _scaled(r, scale):
+    return float(np.max(np.abs(r) / scale))
+
+
+def _newton(smap, p, w, coords, y, J0, tol, max_iter, options) -> _NewtonResult:
+    """Newton-Broyden on ``P(y) - y`` of the mode-free section map."""
+    floor = coords.floor(options)
+    B = np.asarray(J0, float) - np.eye(len(y))
+    hist = []
+    try:
+        yk, _, X = smap(p, w, coords, y)
+    except SolverError as e:
+        return _NewtonResult(y, B, math.inf, hist, False, f"the first map evaluation failed ({e})", floor)
+    r = yk - y
+    scale = np.maximum(np.ptp(X @ coords.R.T, axis=0), floor)
+    err = _scaled(r, scale)
+    hist.append(err)
+    rebuilt = False
+    while err >= tol and len(hist) <= max_iter:
+        try:
+            dy = np.linalg.solve(B, -r)
+        except np.linalg.LinAlgError:
+            return _NewtonResult(y, B, err, hist, False, "the Newton matrix is singular (a multiplier at 1)", scale)
+        if len(hist) >= 2 and err * (err / hist[-2]) < 0.1 * tol:
+            # the last contraction predicts a residual far below tol after this
+            # step: take it unevaluated; the event-located check measures it
+            return _NewtonResult(y + dy, B, err * (err / hist[-2]), hist, True, "converged (predicted)", scale)
+        lam = 1.0
+        for _ in range(5):
+            try:
+                yk2, _, X2 = smap(p, w, coords, y + lam * dy)
+            except SolverError:
+                lam *= 0.5
+                continue
+            r2 = yk2 - (y + lam * dy)
+            err2 = _scaled(r2, np.maximum(np.ptp(X2 @ coords.R.T, axis=0), floor))
+            if err2 < 2 * err or lam < 0.1:
+                break
+            lam *= 0.5
+        else:
+            return _NewtonResult(y, B, err, hist, False, "no step of the map could be integrated", scale)
+        s = lam * dy
+        # good Broyden update of B ~ dP/dy - I along the step taken
+        B = B + np.outer(r2 - r - B @ s, s) / (s @ s)
+        y, r = y + s, r2
+        scale = np.maximum(np.ptp(X2 @ coords.R.T, axis=0), floor)
+        err = _scaled(r, scale)
+        hist.append(err)
+        if err > 0.05 * hist[-2] and not rebuilt:
+            # poor contraction (the linearised phases miss what this orbit does,
+            # e.g. tooth separation): the matrix along the orbit itself, once
+            B = smap.jacobian(p, w, coords) - np.eye(len(y))
+            rebuilt = True
+        if len(hist) >= 4 and err > 0.5 * hist[-2] and err < 100 * tol and err > tol:
+            # no longer contracting just above tol: the accuracy floor of the map
+            return _NewtonResult(y, B, err, hist, False, f"stalled at {err:.2e} (accuracy floor)", scale)
+    ok = err < tol
+    return _NewtonResult(y, B, err, hist, ok, "converged" if ok else f"not converged after {max_iter} steps",
+                         scale)
+
+
+# ------------------------------------------------------------------ driver
+def steady_state(model, p: ParameterSet, options: SolverOptions = SolverOptions(), *,
+                 output_events: Sequence[OutputEvent] = (), extra_outputs: dict | None = None,
+                 tol: float = 1e-8, max_periods: int = 3000, min_periods: int = 5,
+                 analyse_periods: int = 1, max_period_multiple: int = 4,
+                 simulator: Simulator | None = None, start: "SectionState | None" = None,
+                 method: str = "newton", jacobian: np.ndarray | None = None,
+                 max_newton: int = 12, max_wall_time: float = 600.0) -> SteadyState:
+    """The steady section-periodic motion, analysed with every event located.
+
+    Parameters
+    ----------
+    method : ``"newton"`` (default) or ``"run_in"``
+        Newton shooting on the mode-free section map, verified by the
+        event-located flow; or integration until the section state repeats.
+        Newton falls back to the run-in when it does not converge or finds
+        an orbit that does not attract; the result says so.
+    tol : float
+        Periodicity tolerance: section mismatch scaled per component by its
+        range over the cycle.
+    start : SectionState, optional
+        Start state on the section (a neighbour's ``section_state()``);
+        default the static equilibrium.
+    jacobian : ndarray, optional
+        A neighbour's ``SteadyState.jacobian`` (warm start of Newton).
+    max_periods, min_periods, max_period_multiple
+        Run-in limits: at most ``max_periods`` sections, compare after at
+        least ``min_periods``, motions repeating after up to
+        ``max_period_multiple`` sections detected.
+    analyse_periods : int
+        Sections analysed (times the period multiple) with all events logged.
+    max_wall_time : float
+        Budget in seconds for the run-in; past it the result is returned as
+        not periodic with the mismatch reached.
+    """
+    wall = _time.perf_counter()
+    if not model.meshes:
+        raise MgtoolError("steady_state needs a model with a gear mesh (the section is a mesh cycle)")
+    if method not in METHODS:
+        raise MgtoolError(f"steady-state method {method!r} unknown; use one of {', '.join(METHODS)}")
+    for name, v, lo in (("tol", tol, 0.0), ("max_wall_time", max_wall_time, 0.0)):
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > lo):
+            raise MgtoolError(f"steady-state {name} = {v!r} must be a finite number > {lo:g}")
+    for name, v, lo in (("analyse_periods", analyse_periods, 1), ("max_periods", max_periods, 1),
+                        ("min_periods", min_periods, 0), ("max_period_multiple", max_period_multiple, 1),
+                        ("max_newton", max_newton, 1)):
+        if not (isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= lo):
+            raise MgtoolError(f"steady-state {name} = {v!r} must be a whole number >= {lo}")
+    sim = simulator or _cached_simulator(model, options, output_events, extra_outputs)
+    sim.calls = sim.steps = 0
+    w = operating_speed(model, p)
+    coords = SectionCoordinates(model, p)
+    ncyc = section_cycles(model, p, w)
+    x0 = static_equilibrium(model, p, w) if start is None else start.state(model, coords.ratios, w)
+    smap = _section_map(sim, ncyc)
+    smap.calls = smap.steps = 0
+    note, nres, runs = "", None, 0
+    if method == "newton":
+        y0 = coords.to_section(x0, w)
+        J0 = jacobian if jacobian is not None and np.shape(jacobian) == (len(y0), len(y0)) else \
+            linearised_jacobian(model, p, w, coords, ncyc)
+        nres = _newton(smap, p, w, coords, y0, J0, tol, max_newton, options)
+        runs = smap.calls
+        mu = np.linalg.eigvals(nres.B + np.eye(len(y0)))
+        rho = float(np.max(np.abs(mu))) if mu.size else 0.0
+        if nres.converged and rho < 1.0:
+            res = _analyse(model, p, w, sim, coords, nres.y, ncyc, analyse_periods, tol, options, nres)
+            if res is not None:
+                sol_run, mismatch, chord = res
+                how = (f"periodic with period {_period_text(1, ncyc)}; "
+                       f"Newton shooting: {len(nres.history) - 1} step(s), {runs} map evaluation(s) "
+                       f"from {'the given start state' if start is not None else 'the static equilibrium'}"
+                       + (f"{' and the given Jacobian' if jacobian is not None else ''}; "
+                          f"verified by the event-located flow (mismatch {mismatch:.2e} < tol {tol:g}"
+                          + (f", after {chord} chord step(s) on it" if chord else "") + ")"))
+                return _result(model, p, w, sim, sol_run, True, 1, runs + chord, mismatch, tol, how,
+                               "newton", nres.B + np.eye(len(y0)), mu, ncyc, analyse_periods, wall, 0.0,
+                               smap)
+            note = "Newton's fixed point did not pass the event-located check"
+        elif nres.converged:
+            note = (f"Newton's fixed point does not attract (estimated multiplier |mu| = {rho:.4f} >= 1)")
+            x0 = coords.to_state(nres.y, w)
+        else:
+            note = f"Newton {nres.reason}"
+            if np.all(np.isfinite(nres.y)) and nres.err < 1e-2:
+                x0 = coords.to_state(nres.y, w)
+        note += "; run-in used instead"
+    # run-in
+    out = _run_in(model, p, w, sim, coords, x0, tol, max_periods, min_periods, max_period_multiple,
+                  analyse_periods, options, wall, max_wall_time)
+    sol_run, periodic, k_found, n_run, mismatch, t_tr = out
+    msg = (f"periodic with period {_period_text(k_found, ncyc)} after {n_run} run-in sections, "
+           f"mismatch {mismatch:.2e} < {tol:g}" if periodic else
+           f"not periodic within {n_run} sections of {ncyc} mesh cycle(s): section mismatch {mismatch:.2e} "
+           f"> tol {tol:g} (slow transient or non-periodic motion; raise max_periods or inspect the orbit)")
+    if note:
+        msg = f"{msg} [{note}]"
+    return _result(model, p, w, sim, sol_run, periodic, k_found, runs + n_run, mismatch, tol, msg,
+                   "run_in", None if nres is None else nres.B + np.eye(nres.B.shape[0]), None, ncyc,
+                   analyse_periods, wall, t_tr, smap)
+
+
+def _period_text(k, ncyc):
+    return f"{k} mesh cycle(s)" if ncyc == 1 else f"{k} section(s) of {ncyc} mesh cycles"
+
+
+def _cached_simulator(model, options, output_events, extra_outputs):
+    """steady_simulator, compiled once per model, options and event list."""
+    if extra_outputs:
+        return steady_simulator(model, options, output_events, extra_outputs)
+    cache = model.__dict__.setdefault("_steady_simulators", {})
+    key = (options, tuple(output_events))
+    if key not in cache:
+        cache[key] = steady_simulator(model, options, output_events)
+    return cache[key]
+
+
+def _analyse(model, p, w, sim, coords, y, ncyc, analyse_periods, tol, options, nres, max_chord=3):
+    """The event-located run of the analysed sections from ``y``; chord steps
+    (with the Newton Jacobian) on the event-located map while its mismatch
+    is above ``tol``.  ``None`` if it does not get below."""
+    chord = 0
+    while True:
+        x0 = coords.to_state(y, w)
+        d0 = model.initial_mode(x0, p, 0.0, w)
+        try:
+            run = sim.run(p, x0, 0.0, d0, w, sections=analyse_periods * ncyc, record=True, log_outputs=True)
+        except SolverError:
+            return None
+        secs = run[4]
+        if len(secs) < ncyc:
+            return None
+        y1 = coords.to_section(secs[ncyc - 1][1], w)
+        scale = np.maximum(np.ptp(np.asarray(run[1]) @ coords.R.T, axis=0), coords.floor(options))
+        mismatch = _scaled(y1 - y, scale)
+        if mismatch < tol:
+            return run, mismatch, chord
+        if chord >= max_chord:
+            return None
+        y = y + np.linalg.solve(nres.B, -(y1 - y))
+        chord += 1
+
+
+def _run_in(model, p, w, sim, coords, x0, tol, max_periods, min_periods, max_period_multiple,
+            analyse_periods, options, wall, max_wall_time):
+    ratios = coords.ratios
+    ncyc = section_cycles(model, p, w)
+    d0 = model.initial_mode(x0, p, 0.0, w)
+    t, x, d = 0.0, x0, d0
+    hist = [_shape(model, ratios, x0)]
+    ranges = None
+    periodic, k_found, mismatch = False, 1, math.inf
+    n_run = 0
+    floor = np.r_[np.full(model.nx // 2, options.angle_scale * 1e-3),
+                  np.full(model.nx // 2, options.rate_scale * 1e-3)]
+    while n_run < max_periods and _time.perf_counter() - wall < max_wall_time:
+        ts, xs, ds, ev, secs = sim.run(p, x, t, d, w, sections=ncyc, record=True, log_outputs=False,
+                                       quadratures=False)
+        t, x, d = secs[-1][0], secs[-1][1], ds[-1]
+        n_run += 1
+        rng = np.ptp(_shape(model, ratios, xs), axis=0)
+        ranges = rng if ranges is None else np.maximum(0.5 * ranges, rng)
+        hist.append(_shape(model, ratios, x))
+        if n_run >= min_periods:
+            scale = np.maximum(ranges, floor)
+            for k in range(1, max_period_multiple + 1):
+                if len(hist) > k:
+                    mm = float(np.max(np.abs(hist[-1] - hist[-1 - k]) / scale))
+                    if k == 1:
+                        mismatch = mm
+                    if mm < tol:
+                        periodic, k_found, mismatch = True, k, mm
+                        break
+            if periodic:
+                break
+    run = sim.run(p, x, t, d, w, sections=analyse_periods * k_found * ncyc, record=True, log_outputs=True)
+    return run, periodic, k_found, n_run, mismatch, t
+
+
+def _result(model, p, w, sim, run, periodic, k_found, n_run, mismatch, tol, msg, method, J, mu, ncyc,
+            analyse_periods, wall, t_tr, smap) -> SteadyState:
+    ts, xs, ds, ev, secs = run
+    t0 = ts[0]
+    nsec = analyse_periods * k_found * ncyc
+    period = (secs[-1][0] - t0) / (analyse_periods * k_found) if secs else math.nan
+    span = secs[-1][0] - t0 if secs else math.nan
+    qtot = np.sum([q for _, _, q in secs], axis=0) if secs else np.zeros(len(sim.quad_names))
+    means = {nm: float(v / span) for nm, v in zip(sim.quad_names, qtot)}
+    stats = {"integrator_calls": sim.calls + smap.calls, "steps": sim.steps + smap.steps,
+             "map_steps": smap.steps, "wall_time": _time.perf_counter() - wall,
+             "periods_run_in": n_run, "sections_analysed": nsec, "method": method}
+    sol = Solution.from_run(sim, p, w, run, "periodic" if periodic else "not_periodic", msg, stats)
+    return SteadyState(sol, periodic, period, n_run, k_found, mismatch, tol, w, t_tr, means,
+                       method, msg, J, mu, ncyc)
