@@ -1,0 +1,170 @@
+"""Pinned numbers of the paper model: critical values A-D, the Table 2
+margins, eta_R, the Floquet multipliers, the derived load torque.
+
+The reference data (``tests/data/pinned.json``) come from one run of
+``tests/data/make_pinned.py``, which records the commit it was made from and,
+for every number, the spread between the default settings and tighter ones
+(integrator rtol/atol halved, periodicity tolerance halved, another start
+state for the shooting).  Each pin is a few times that spread, with a floor
+stated at the pin.  A number that moves beyond it fails here; changing it
+needs a new run of the script and a commit saying why it moved.
+"""
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mgtool.loading import load_model
+from mgtool.margins import MarginAnalysis
+from mgtool.periodic import PeriodicSolver
+from mgtool.tspdr import critical_values
+
+PINNED = json.loads((Path(__file__).parent / "data" / "pinned.json").read_text())
+
+#: A and C: Brent on a smooth lead time, then one interpolation inside a
+#: bracket of relative width <= xtol = 1e-5, so the value is reproducible to
+#: ~1e-9 (measured spread 2.2e-9, 9.6e-9 with rtol/tol halved): pinned at
+#: 1e-7 relative (10-50x the spread).
+SMOOTH_REL = 1e-7
+#: B and D: the lead time jumps at the root (a velocity maximum merges into
+#: the ramp), so the search bisects the jump; the root is known only to the
+#: final bracket (relative width 3.6e-6, 3.3e-6): pinned at that width.
+JUMP_REL = {"B": 4e-6, "D": 4e-6}
+
+
+def bracket_rel(name):
+    lo, hi = PINNED["critical"][name]["bracket"]
+    return (hi - lo) / lo
+
+
+@pytest.fixture(scope="module")
+def critical():
+    # the CLI / README settings: full range, 10-point scan, xtol = 1e-5, every
+    # margin and eta_R, on two processes (the path mgtool critical takes)
+    s = PINNED["settings"]["critical"]
+    return critical_values(lo=s["lo"], hi=s["hi"], scan_points=s["scan_points"], xtol=s["xtol"],
+                           tol=s["steady_tol"])
+
+
+@pytest.mark.parametrize("name", ["A", "B", "C", "D"])
+def test_critical_values_are_pinned(critical, name):
+    pin = PINNED["critical"][name]
+    assert pin["spread_rel"] < 1e-8  # the data file itself is sane
+    got = critical.values[name]
+    assert got.converged, got.message
+    tol = JUMP_REL.get(name, SMOOTH_REL)
+    if name in JUMP_REL:
+        assert tol >= bracket_rel(name)
+    assert abs(got.value - pin["value"]) <= tol * pin["value"], (
+        f"critical {name} moved: {got.value:.10g} vs pinned {pin['value']:.10g} kg m^2 "
+        f"(relative {got.value / pin['value'] - 1:+.2e}, pin {tol:g}); "
+        f"pinned at commit {PINNED['commit'][:10]}")
+
+
+def test_critical_values_match_the_readme(critical):
+    # the five-digit figures README.md and docs/margins.md print (A there
+    # reads 1.1003e-3; the value is 1.100247e-3, which rounds to 1.1002e-3)
+    readme = {"A": 1.1002e-3, "B": 2.2661e-3, "C": 8.7912e-3, "D": 6.0222e-3}
+    for k, v in readme.items():
+        assert abs(critical.values[k].value - v) <= 0.5e-7, k
+    # D by Eq. (10): no zero in range (eta_R stays > 0.07 rad/s)
+    assert math.isnan(critical.values["D_R"].value) and not critical.values["D_R"].converged
+
+
+@pytest.fixture(scope="module")
+def analysis():
+    return MarginAnalysis(load_model("paper_4dof"))
+
+
+#: Table 2 margins: measured spread <= 2e-9 (rtol and the periodicity
+#: tolerance halved); pinned at 2e-8 absolute, or 10x the spread if larger.
+ETA_ABS = 2e-8
+#: lead times t_alteration - t_point: measured spread <= 5e-13 s; pinned at 1e-11 s.
+LEAD_ABS = 1e-11
+
+
+@pytest.mark.parametrize("J", sorted(PINNED["table2"], key=float))
+def test_table2_margins_are_pinned(analysis, J):
+    p = analysis.model.default_params().replace(J_l=float(J))
+    mg, ss = analysis.margins(p, analysis.steady(p, tol=PINNED["settings"]["table2_steady_tol"]))
+    assert ss.periodic
+    for name, pin in PINNED["table2"][J].items():
+        assert mg.uses_eta_R[name] == pin["uses_eta_R"], (J, name)
+        tol = max(ETA_ABS, 10 * pin["spread_abs"])
+        assert abs(mg.eta[name] - pin["eta"]) <= tol, (
+            f"eta_{name}{' (Eq. 10, rad/s)' if pin['uses_eta_R'] else ''} at J_l = {J}: "
+            f"{mg.eta[name]:.10g} vs pinned {pin['eta']:.10g}")
+        tl = max(LEAD_ABS, 10 * pin["lead_spread_abs"])
+        assert abs(mg.lead[name] - pin["lead_time"]) <= tl, (J, name, mg.lead[name], pin["lead_time"])
+
+
+def test_eta_R_applies_where_L_precedes_D(analysis):
+    """Eq. (10) at J_l = 7.499e-3: D falls after L; R is the velocity extremum
+    after the first velocity zero Q that follows L (Fig. 8)."""
+    p = analysis.model.default_params().replace(J_l=7.499e-3)
+    mg, ss = analysis.margins(p)
+    P, ev = mg.points, ss.solution.events
+    assert mg.uses_eta_R["D"] and P["D"].t > P["L"].t
+    Q = next(e for e in ev if e.kind == "v_zero" and e.t > P["L"].t)
+    assert Q.t < P["R"].t
+    between = [e for e in ev if e.kind == "v_extremum" and Q.t < e.t < P["R"].t]
+    assert not between  # R is the first extremum after Q
+    assert abs(P["R"].velocity) == pytest.approx(mg.eta["D"], rel=1e-14)
+    assert mg.eta["D"] == pytest.approx(PINNED["table2"]["0.007499"]["D"]["eta"], abs=ETA_ABS)
+
+
+#: leading Floquet multiplier: measured spread <= 4e-11 (tolerances halved,
+#: 25 instead of 10 transient cycles); pinned at 1e-9. Period: spread 4e-14
+#: relative; pinned at 1e-12.
+FLOQUET_ABS, PERIOD_REL = 1e-9, 1e-12
+
+
+@pytest.mark.parametrize("J", sorted(PINNED["floquet"], key=float))
+def test_floquet_leading_multiplier_is_pinned(J):
+    model = load_model("paper_4dof")
+    orb = PeriodicSolver(model).shoot(model.default_params().replace(J_l=float(J)))
+    pin = PINNED["floquet"][J]
+    assert orb.floquet.stable
+    assert abs(orb.floquet.max_modulus - pin["max_modulus"]) <= FLOQUET_ABS
+    lead = orb.floquet.leading
+    assert abs(lead.real - pin["leading"][0]) <= FLOQUET_ABS and abs(lead.imag - pin["leading"][1]) <= FLOQUET_ABS
+    assert abs(orb.period / pin["period"] - 1) <= PERIOD_REL
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["A", "B", "C", "D"])
+def test_floquet_multiplier_barely_changes_across_a_critical_value(name):
+    """README: the largest multiplier changes by < 0.4 % across every TSPDR
+    critical value (0.98x to 1.02x of it)."""
+    model = load_model("paper_4dof")
+    ps = PeriodicSolver(model)
+    q = PINNED["critical"][name]["value"]
+    mu = [ps.shoot(model.default_params().replace(J_l=f * q)).floquet.max_modulus for f in (0.98, 1.02)]
+    assert 0.36 <= min(mu) and max(mu) <= 0.59
+    assert abs(mu[1] / mu[0] - 1) < 4e-3, (name, mu)
+
+
+def test_load_torque_from_eq4_by_hand():
+    """T_l = 20.338 N m: Eq. (4) with the Table 1 motor values at the speed
+    of the driving gear that gives f_m = 620.3 Hz, through the gear ratio."""
+    from mgtool.models.paper_4dof import T_L_DEFAULT
+    m1, ws, U, R1, R2, X1, X2 = 3, 157.08, 220.0, 0.76942, 0.39568, 2.2745, 2.2745  # Table 1
+    z1, rb1, rb2 = 25, 46.98e-3, 56.38e-3  # Table 1 (c_1 = z_1 = 25)
+    f_mesh = 620.3  # Hz, Sect. 4
+    w1 = 2 * math.pi * f_mesh / z1  # rad/s, the rigid train turns the motor at this speed
+    s = (ws - w1) / ws
+    Tm = m1 / ws * U ** 2 * (R2 / s) / ((R1 + R2 / s) ** 2 + (X1 + X2) ** 2)  # Eq. (4) as printed
+    Tl = Tm * rb2 / rb1
+    assert abs(Tl - 20.338) < 5e-4  # the README's 5 digits
+    assert T_L_DEFAULT == pytest.approx(Tl, rel=1e-13)
+    model = load_model("paper_4dof")
+    assert model.default_params()["T_l"] == pytest.approx(Tl, rel=1e-13)
+
+
+def test_pinned_file_records_its_commit():
+    assert len(PINNED["commit"]) == 40 and all(c in "0123456789abcdef" for c in PINNED["commit"])
+    assert PINNED["made_by"] == "tests/data/make_pinned.py"
+    json.dumps(PINNED, allow_nan=False)
+    assert np.isfinite(PINNED["critical"]["A"]["value"])
