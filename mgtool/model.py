@@ -24,13 +24,15 @@ multiplied by the base radii in the torque equations (see docs/model.md).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
+from fractions import Fraction
 from typing import Callable, Sequence
 
 import casadi as ca
 import numpy as np
 
-from .errors import ModelError
+from .errors import ModelError, ParameterError
 from .params import Parameter, ParameterSet
 
 DRIVE, SEPARATED, BACK = 1, 0, -1
@@ -38,6 +40,11 @@ DRIVE, SEPARATED, BACK = 1, 0, -1
 #: stiffness override (N/m; 0 = use the phase law) used by linearisation
 ND = 4
 CONTACT_NAMES = {DRIVE: "drive", SEPARATED: "separated", BACK: "back"}
+#: relative tolerance of the involute condition ``r_b / r_a = z_b / z_a`` and
+#: of a tooth count derived from the radii (``teeth * r_b / r_a``)
+GEAR_RATIO_RTOL = 1e-3
+#: cycles of the fastest mesh per train period above which the period is "too long"
+LONG_TRAIN_CYCLES = 200
 
 
 # ---------------------------------------------------------------- elements
@@ -91,6 +98,130 @@ class Mesh:
     backlash: ca.SX
     error: ca.SX
     markers: tuple[Marker, ...] = ()
+    #: tooth number of body b; None: derived as ``teeth * r_b / r_a``, rounded
+    teeth_b: ca.SX | None = None
+
+
+@dataclass(frozen=True)
+class Check:
+    """A range condition on the value of a model element (an inertia, a
+    stiffness, a contact ratio, ...).  Checked when the model is built if the
+    value is a literal, and by :meth:`HybridModel.check_params` for a value
+    that depends on parameters."""
+    what: str  # e.g. "body 'gear1': inertia"
+    expr: ca.SX
+    unit: str
+    lower: float = -math.inf
+    upper: float = math.inf
+    lower_open: bool = False
+    upper_open: bool = False
+    integer: bool = False
+
+    def range_text(self) -> str:
+        lo = "(" if self.lower_open or self.lower == -math.inf else "["
+        hi = ")" if self.upper_open or self.upper == math.inf else "]"
+        return f"{lo}{self.lower:g}, {self.upper:g}{hi} {self.unit}".rstrip()
+
+    def test(self, v: float, model: str | None = None) -> None:
+        """Raise :class:`ModelError` if the value ``v`` violates the condition."""
+        where = f"model {model!r}, " if model else ""
+        bad = (not math.isfinite(v) or v < self.lower or v > self.upper
+               or (self.lower_open and v == self.lower) or (self.upper_open and v == self.upper))
+        if bad:
+            unit = f" {self.unit}" if self.unit else ""
+            raise ModelError(f"{where}{self.what} = {v:g}{unit} is outside the "
+                             f"allowed range {self.range_text()}")
+        if self.integer and not _whole(v):
+            raise ModelError(f"{where}{self.what} = {v:g} must be a whole number "
+                             f"(range {self.range_text()})")
+
+    def prefixed(self, prefix: str) -> "Check":
+        from dataclasses import replace
+        return replace(self, what=f"{prefix}{self.what}")
+
+
+class StiffnessLaw(tuple):
+    """``(phases, markers)`` of a mesh stiffness law (unpacks as that pair),
+    with the range :class:`Check` s of the law's arguments in ``checks``."""
+
+    def __new__(cls, phases, markers, checks=()):
+        law = super().__new__(cls, (tuple(phases), tuple(markers)))
+        law.checks = tuple(checks)
+        return law
+
+
+def _checked(checks):
+    """Test the literal ones of ``checks`` now; return the symbolic ones."""
+    rest = []
+    for c in checks:
+        v = _literal(c.expr)
+        if v is None:
+            rest.append(c)
+        else:
+            c.test(v)
+    return tuple(rest)
+
+
+def _whole(v: float, rtol: float = 1e-9) -> bool:
+    return math.isfinite(v) and abs(v - round(v)) <= rtol * max(1.0, abs(v))
+
+
+def _literal(expr) -> float | None:
+    """The value of a constant expression, ``None`` if it depends on symbols."""
+    e = ca.SX(expr)
+    if e.numel() != 1:
+        raise ModelError(f"expected a scalar, got an expression of shape {e.shape}")
+    return float(ca.DM(e)) if e.is_constant() else None
+
+
+def gear_tooth_counts(name: str, r_a: float, r_b: float, teeth: float, teeth_b: float | None,
+                      model: str = "?") -> tuple[int, int]:
+    """Tooth counts ``(z_a, z_b)`` of a mesh from its numeric gear data.
+
+    Checks the involute condition: the gears turn at the ratio of their base
+    radii, which must equal the tooth ratio, ``r_b / r_a = z_b / z_a`` within
+    :data:`GEAR_RATIO_RTOL` (relative).  Without ``teeth_b`` the driven
+    gear's count is *assumed* to be ``teeth * r_b / r_a`` rounded, and that
+    product must be a whole number within the same tolerance.
+
+    Raises
+    ------
+    ModelError
+        Zero, negative or fractional tooth counts; radii that are not
+        positive; a base-radius ratio that differs from the tooth ratio.
+    """
+    where = f"model {model!r}, mesh {name!r}"
+    for label, r in (("r_a", r_a), ("r_b", r_b)):
+        if not (math.isfinite(r) and r > 0):
+            raise ModelError(f"{where}: base radius {label} = {r:g} m must be > 0")
+    for label, z in (("teeth", teeth), ("teeth_b", teeth_b)):
+        if z is None:
+            continue
+        if not (math.isfinite(z) and z >= 1):
+            raise ModelError(f"{where}: tooth count {label} = {z:g} must be a whole number >= 1")
+        if not _whole(z):
+            raise ModelError(f"{where}: tooth count {label} = {z:g} is fractional; "
+                             f"a gear has a whole number (>= 1) of teeth")
+    z_a = int(round(teeth))
+    ratio_r = r_b / r_a
+    if teeth_b is None:
+        zb = teeth * ratio_r
+        z_b = int(round(zb))
+        if z_b < 1 or abs(zb - z_b) > GEAR_RATIO_RTOL * z_b:
+            raise ModelError(
+                f"{where}: the driven gear's tooth count is not given and teeth * r_b / r_a = "
+                f"{z_a} * {r_b:g} / {r_a:g} = {zb:.6g} is not a whole number within "
+                f"{GEAR_RATIO_RTOL:g} relative; pass teeth_b= to mesh()")
+        return z_a, z_b
+    z_b = int(round(teeth_b))
+    ratio_z = z_b / z_a
+    if abs(ratio_r / ratio_z - 1) > GEAR_RATIO_RTOL:
+        raise ModelError(
+            f"{where}: base-radius ratio r_b / r_a = {r_b:g} / {r_a:g} = {ratio_r:.6g} differs from "
+            f"the tooth ratio z_b / z_a = {z_b} / {z_a} = {ratio_z:.6g} by "
+            f"{abs(ratio_r / ratio_z - 1):.3g} relative (allowed {GEAR_RATIO_RTOL:g}: involute "
+            f"gears turn at the ratio of their base radii, which equals the tooth ratio)")
+    return z_a, z_b
 
 
 @dataclass(frozen=True)
@@ -106,7 +237,7 @@ class TorqueLaw:
     outputs: Callable[[ca.SX], dict[str, ca.SX]] | None = None
 
 
-def trapezoidal_stiffness(k_min, k_max, epsilon, ramp=0.06, marker_position=0.5):
+def trapezoidal_stiffness(k_min, k_max, epsilon, ramp=0.06, marker_position=0.5) -> StiffnessLaw:
     """Eq. (3) of the paper: single/ramp-up/double/ramp-down phases.
 
     With ``x`` the mesh position in [0, 1): ``k_min`` on [0, 1.88-eps),
@@ -114,7 +245,38 @@ def trapezoidal_stiffness(k_min, k_max, epsilon, ramp=0.06, marker_position=0.5)
     down on [1-ramp, 1).  Markers ``K`` (single-to-double alteration) and
     ``L`` (double-to-single) sit at ``marker_position`` of each ramp (0.5: the
     mid-point; see docs/margins.md for why).
+
+    Parameters
+    ----------
+    k_min, k_max : float or SX
+        Single- and double-pair stiffness (N/m), ``0 < k_min <= k_max``.
+    epsilon : float or SX
+        Contact ratio, ``1 < epsilon < 2 - 2 ramp`` (every phase has a
+        positive length).
+    ramp : float
+        Length of each ramp (fraction of the pitch), ``0 < ramp < 0.5``.
+    marker_position : float
+        Place of K and L on their ramps, in [0, 1].
+
+    Raises
+    ------
+    ModelError
+        A literal argument out of its range (now); a parameter-dependent one
+        is checked by :meth:`HybridModel.check_params`.
     """
+    for label, v, ok, rng in (("ramp", ramp, lambda r: 0 < r < 0.5, "(0, 0.5)"),
+                              ("marker_position", marker_position, lambda r: 0 <= r <= 1, "[0, 1]")):
+        lit = _literal(v)
+        if lit is None or not ok(lit):
+            raise ModelError(f"trapezoidal_stiffness: {label} = {v} must be a number in {rng}")
+    ramp = float(ramp)
+    checks = _checked((
+        Check("trapezoidal_stiffness: k_min", ca.SX(k_min), "N/m", 0.0, lower_open=True),
+        Check("trapezoidal_stiffness: k_max", ca.SX(k_max), "N/m", 0.0, lower_open=True),
+        Check("trapezoidal_stiffness: k_max - k_min", ca.SX(k_max) - k_min, "N/m", 0.0),
+        Check("trapezoidal_stiffness: epsilon (contact ratio)", ca.SX(epsilon), "", 1.0,
+              2.0 - 2.0 * ramp, lower_open=True, upper_open=True),
+    ))
     up0 = 2.0 - 2.0 * ramp - epsilon  # = 1.88 - eps for the paper's ramp 0.06
     up1 = up0 + ramp
     dn0 = 1.0 - ramp
@@ -126,12 +288,13 @@ def trapezoidal_stiffness(k_min, k_max, epsilon, ramp=0.06, marker_position=0.5)
     )
     markers = (Marker("K", up0 + marker_position * ramp),
                Marker("L", dn0 + marker_position * ramp))
-    return phases, markers
+    return StiffnessLaw(phases, markers, checks)
 
 
-def constant_stiffness(k):
-    """A single phase of constant stiffness (for tests and linear models)."""
-    return (MeshPhase("constant", 0.0, 1.0, k, k),), ()
+def constant_stiffness(k) -> StiffnessLaw:
+    """A single phase of constant stiffness ``k`` > 0 (N/m), for tests and linear models."""
+    checks = _checked((Check("constant_stiffness: k", ca.SX(k), "N/m", 0.0, lower_open=True),))
+    return StiffnessLaw((MeshPhase("constant", 0.0, 1.0, k, k),), (), checks)
 
 
 # ---------------------------------------------------------------- builder
@@ -149,7 +312,7 @@ class ModelBuilder:
     def __init__(self, name: str, parameters: Sequence[Parameter], description: str = ""):
         self.name = name
         self.description = description
-        self.parameters = tuple(parameters)
+        self.parameters = parameters if isinstance(parameters, tuple) else tuple(parameters)  # keeps a ParameterTable's constraints
         names = [s.name for s in self.parameters]
         if len(set(names)) != len(names):
             raise ModelError(f"model {name!r}: duplicate parameter names")
@@ -162,17 +325,39 @@ class ModelBuilder:
         self.extra_outputs: dict[str, Callable] = {}
         self.reference: str | None = None
         self.reference_speed: ca.SX | None = None  # for kinematic drives
+        #: range conditions that depend on parameters (HybridModel.check_params)
+        self.checks: list[Check] = []
 
     def _check_body(self, name):
         if name not in {b.name for b in self.bodies}:
             raise ModelError(f"model {self.name!r}: unknown body {name!r}")
 
+    def _require(self, what, value, unit, lower=-math.inf, upper=math.inf, lower_open=False,
+                 upper_open=False, integer=False):
+        """A range condition on an element's value: tested now for a literal,
+        kept for :meth:`HybridModel.check_params` if it depends on parameters."""
+        c = Check(what, ca.SX(value), unit, lower, upper, lower_open, upper_open, integer)
+        v = _literal(c.expr)
+        if v is None:
+            self.checks.append(c)
+        else:
+            c.test(v, self.name)
+
     def body(self, name: str, inertia, kinematic_speed=None) -> str:
-        """Add a rigid body of ``inertia`` (kg m^2).  With ``kinematic_speed``
-        (rad/s) its speed is prescribed and it carries no state."""
+        """Add a rigid body of ``inertia`` (kg m^2, > 0).  With ``kinematic_speed``
+        (rad/s) its speed is prescribed and it carries no state (its inertia,
+        then >= 0, does not enter the equations).
+
+        Raises
+        ------
+        ModelError
+            A name used twice, a second kinematic body, or a literal inertia
+            out of range (a parameter-dependent one: :meth:`HybridModel.check_params`).
+        """
         if name in {b.name for b in self.bodies}:
             raise ModelError(f"model {self.name!r}: body {name!r} defined twice")
         kin = kinematic_speed is not None
+        self._require(f"body {name!r}: inertia", inertia, "kg m^2", 0.0, lower_open=not kin)
         self.bodies.append(Body(name, ca.SX(inertia), kin))
         if self.reference is None or kin:
             if kin and self.reference_speed is not None:
@@ -184,24 +369,87 @@ class ModelBuilder:
 
     def shaft(self, name, a, b, stiffness, damping, cubic=0.0) -> str:
         """Torsional spring-damper between bodies ``a`` and ``b``: torque
-        ``k tw + k3 tw^3 + c tw'`` (k in N m/rad, c in N m s/rad, the optional
-        hardening ``cubic`` k3 in N m/rad^3)."""
+        ``k tw + k3 tw^3 + c tw'`` (k >= 0 in N m/rad, c >= 0 in N m s/rad,
+        the optional ``cubic`` k3 in N m/rad^3: > 0 hardening, < 0 softening)."""
         self._check_body(a), self._check_body(b)
+        self._require(f"shaft {name!r}: stiffness", stiffness, "N m/rad", 0.0)
+        self._require(f"shaft {name!r}: damping", damping, "N m s/rad", 0.0)
+        self._require(f"shaft {name!r}: cubic stiffness", cubic, "N m/rad^3")
         self.shafts.append(Shaft(name, a, b, ca.SX(stiffness), ca.SX(damping), ca.SX(cubic)))
         return name
 
     def mesh(self, name, a, b, r_a, r_b, teeth, stiffness, damping,
-             backlash=0.0, error=0.0) -> str:
-        """Gear mesh: driving body ``a`` (base radius ``r_a`` m, ``teeth``),
-        driven body ``b`` (``r_b`` m).  ``stiffness`` is ``(phases, markers)``
-        from :func:`trapezoidal_stiffness` or :func:`constant_stiffness`;
-        ``damping`` in N s/m, ``backlash`` (total, m) and ``error`` (m) enter
-        Eq. (2)."""
+             backlash=0.0, error=0.0, *, teeth_b=None) -> str:
+        """Gear mesh between driving body ``a`` and driven body ``b``.
+
+        Parameters
+        ----------
+        name : str
+            Mesh name (outputs ``{name}_force``, ...).
+        a, b : str
+            Driving and driven body.
+        r_a, r_b : float or SX
+            Base radii (m), > 0.
+        teeth : float or SX
+            Tooth count of the driving gear (sets the pitch ``2 pi / teeth``).
+        stiffness : StiffnessLaw
+            ``(phases, markers)`` from :func:`trapezoidal_stiffness` or
+            :func:`constant_stiffness`.
+        damping : float or SX
+            Mesh damping (N s/m), >= 0.
+        backlash, error : float or SX
+            Total backlash (m, >= 0) and gear error (m) of Eq. (2).
+        teeth_b : float or SX, optional
+            Tooth count of the driven gear.  When absent it is **assumed** to
+            be ``teeth * r_b / r_a`` rounded to the nearest whole number, which
+            must lie within :data:`GEAR_RATIO_RTOL` of it (the paper's data:
+            25 * 56.38 / 46.98 = 30.002 -> 30).
+
+        Notes
+        -----
+        Involute gears turn at the ratio of their base radii, which equals the
+        tooth ratio: ``r_b / r_a`` must equal ``teeth_b / teeth`` within
+        :data:`GEAR_RATIO_RTOL` (relative).  The kinematics follow the radii;
+        the tooth counts set the train's period (:meth:`HybridModel.train_period`).
+
+        When the checks run: tooth counts, radii, damping and backlash given
+        as numbers are checked here, at once; values that depend on
+        parameters are checked by :meth:`HybridModel.check_params` (called by
+        :meth:`HybridModel.train_period`, :meth:`HybridModel.default_params`,
+        :meth:`HybridModel.params` and the modal analysis).
+
+        Raises
+        ------
+        ModelError
+            Unknown body; zero, negative or fractional teeth; radii not
+            positive; a base-radius ratio that is not the tooth ratio; a
+            negative damping or backlash; a stiffness law out of range.
+        """
         self._check_body(a), self._check_body(b)
+        where = f"mesh {name!r}: "
+        self._require(where + "base radius r_a", r_a, "m", 0.0, lower_open=True)
+        self._require(where + "base radius r_b", r_b, "m", 0.0, lower_open=True)
+        self._require(where + "tooth count teeth", teeth, "", 1.0, integer=True)
+        if teeth_b is not None:
+            self._require(where + "tooth count teeth_b", teeth_b, "", 1.0, integer=True)
+        self._require(where + "damping", damping, "N s/m", 0.0)
+        self._require(where + "backlash", backlash, "m", 0.0)
+        self._require(where + "gear error", error, "m")
+        lits = [_literal(v) for v in (r_a, r_b, teeth)] + [None if teeth_b is None else _literal(teeth_b)]
+        if None not in lits[:3] and (teeth_b is None or lits[3] is not None):
+            gear_tooth_counts(name, *lits, model=self.name)
         phases, markers = stiffness
+        for c in getattr(stiffness, "checks", ()):
+            self.checks.append(c.prefixed(where))
+        for ph in phases:
+            self._require(f"{where}length of stiffness phase {ph.name!r} (fraction of the pitch)",
+                          ca.SX(ph.end) - ph.start, "", 0.0, lower_open=True)
+            self._require(f"{where}stiffness at the start of phase {ph.name!r}", ph.k_start, "N/m", 0.0)
+            self._require(f"{where}stiffness at the end of phase {ph.name!r}", ph.k_end, "N/m", 0.0)
         self.meshes.append(Mesh(name, a, b, ca.SX(r_a), ca.SX(r_b), ca.SX(teeth),
                                 tuple(phases), ca.SX(damping), ca.SX(backlash),
-                                ca.SX(error), tuple(markers)))
+                                ca.SX(error), tuple(markers),
+                                None if teeth_b is None else ca.SX(teeth_b)))
         return name
 
     def torque(self, name, body, law, stable_speed=None, outputs=None) -> str:
@@ -216,6 +464,73 @@ class ModelBuilder:
 
     def build(self) -> "HybridModel":
         return HybridModel(self)
+
+
+# ---------------------------------------------------------------- train period
+@dataclass(frozen=True)
+class TrainPeriod:
+    """The fundamental period of a gear train: the least common multiple of
+    the mesh periods, exact from the tooth counts.
+
+    Attributes
+    ----------
+    cycles : dict
+        Mesh name -> mesh cycles (tooth passes) in one train period (int).
+        Not rational: the cycles of each mesh during ``section_cycles`` = 1
+        cycle of the section mesh (float).
+    seconds : float
+        The period (s) at the reference speed: ``section_cycles`` divided by
+        the section mesh's tooth-pass frequency (the frequency the simulation
+        runs at, from the base radii).
+    section_mesh : int
+        Index of the mesh whose cycles define the Poincare section (its
+        tooth passes are the section crossings).
+    section_cycles : int
+        Cycles of the section mesh per train period.
+    revolutions : dict
+        Body name -> revolutions in one train period (``Fraction``; float
+        when not rational).
+    rational : bool
+        False when a tooth count is not a whole number (only possible with
+        ``check=False``): the train then has no common period.
+    too_long : bool
+        More than :data:`LONG_TRAIN_CYCLES` cycles of the fastest mesh.
+    phase_drift : float
+        Largest mismatch (in mesh cycles) over one period between the tooth-
+        count cycles and the cycles at the simulated speeds (from the base
+        radii): 0 up to round-off when the radii are exactly in tooth ratio;
+        for radii in tooth ratio only to :data:`GEAR_RATIO_RTOL` the motion
+        is not exactly periodic over ``seconds``.
+    note : str
+        One line with the numbers (empty when nothing is to say).
+    """
+    cycles: dict
+    seconds: float
+    section_mesh: int
+    section_cycles: int
+    revolutions: dict
+    rational: bool = True
+    too_long: bool = False
+    phase_drift: float = 0.0
+    note: str = ""
+
+    def as_dict(self) -> dict:
+        """JSON-ready: seconds (s), cycles per mesh, revolutions per body (as floats)."""
+        return {"seconds": self.seconds, "cycles": {k: (int(v) if self.rational else float(v))
+                                                    for k, v in self.cycles.items()},
+                "section_mesh": self.section_mesh, "section_cycles": self.section_cycles,
+                "revolutions": {k: float(v) for k, v in self.revolutions.items()},
+                "rational": self.rational, "too_long": self.too_long,
+                "phase_drift": self.phase_drift, "note": self.note}
+
+
+def lcm_of_periods(rates: Sequence[Fraction]) -> Fraction:
+    """Smallest ``R > 0`` with ``R q`` whole for every rate ``q`` (exact):
+    ``lcm(denominators) / gcd(numerators)`` of the reduced fractions."""
+    rates = [Fraction(q) for q in rates]
+    if not rates or any(q <= 0 for q in rates):
+        raise ValueError(f"rates must be positive, got {rates}")
+    return Fraction(math.lcm(*(q.denominator for q in rates)), math.gcd(*(q.numerator for q in rates)))
 
 
 # ---------------------------------------------------------------- compiled model
@@ -363,6 +678,14 @@ class HybridModel:
             p_ext.append(T * omega[tq.body])
             if tq.outputs is not None:
                 out.update(tq.outputs(omega[tq.body]))
+        # a speed-prescribed body is held by the torque that cancels the
+        # others on it (its acceleration is zero); that torque does work
+        p_con = ca.SX(0.0)
+        for bd in self.bodies:
+            if bd.kinematic:
+                T_c = -torque[bd.name]
+                out[f"{bd.name}_constraint_torque"] = T_c
+                p_con += T_c * omega[bd.name]
         # equations of motion in the co-rotating frame (w_ref constant)
         acc = [torque[nm] / bd.inertia for nm, bd in
                ((bd.name, bd) for bd in self.bodies if not bd.kinematic)]
@@ -373,7 +696,11 @@ class HybridModel:
         # energy balance: d(energy)/dt = power_external - power_dissipated
         # + power_parametric, the last from the time-varying mesh stiffness
         # (Eq. 1 has no torque from dk/dtheta, so k'(t) delta^2 / 2 is injected)
-        out["power_external"] = sum(p_ext, ca.SX(0.0))
+        # power_external: the torque laws plus the constraint torque of a
+        # speed-prescribed body (power_applied + power_constraint)
+        out["power_applied"] = sum(p_ext, ca.SX(0.0))
+        out["power_constraint"] = p_con
+        out["power_external"] = out["power_applied"] + p_con
         out["power_dissipated"] = sum(diss, ca.SX(0.0))
         out["power_parametric"] = sum((0.5 * self.total_derivative(k) * dl ** 2 for k, dl in param),
                                       ca.SX(0.0))
@@ -413,13 +740,183 @@ class HybridModel:
         self.f_ratio = ca.Function("ratios", [self._p], [ratios])
         self.f_inertia = ca.Function("inertias", [self._p],
                                      [ca.vertcat(*[bd.inertia for bd in self.bodies])])
+        self._checks = tuple(self.builder.checks)
+        self.f_checks = ca.Function("checks", [self._p], [ca.vertcat(*[c.expr for c in self._checks])
+                                                           if self._checks else ca.SX(0, 1)])
+        gear = [e for m in self.meshes
+                for e in (m.r_a, m.r_b, m.teeth, ca.SX(-1.0) if m.teeth_b is None else m.teeth_b)]
+        self.f_gear = ca.Function("gear_data", [self._p], [ca.vertcat(*gear) if gear else ca.SX(0, 1)])
 
     # -- public helpers
     def default_params(self) -> ParameterSet:
-        return ParameterSet(self.parameters)
+        """The default parameter set, checked with :meth:`check_params`."""
+        p = ParameterSet(self.parameters)
+        self.check_params(p)
+        return p
 
     def params(self, **values) -> ParameterSet:
-        return ParameterSet(self.parameters, values)
+        """A parameter set from the defaults and ``values``, checked with :meth:`check_params`."""
+        p = ParameterSet(self.parameters, values)
+        self.check_params(p)
+        return p
+
+    def _param_vector(self, p: ParameterSet) -> np.ndarray:
+        if not isinstance(p, ParameterSet):
+            raise ParameterError(f"model {self.name!r}: parameters must be a ParameterSet "
+                                 f"(model.params(...)), got {type(p).__name__}")
+        v = np.asarray(p.vector(), float)
+        if v.size != len(self.parameters) or list(p) != [s.name for s in self.parameters]:
+            raise ParameterError(f"model {self.name!r}: the parameter set holds {sorted(p)}, "
+                                 f"not this model's parameters; use model.params(...)")
+        return v
+
+    def check_params(self, p: ParameterSet) -> None:
+        """Check the element values that depend on parameters.
+
+        Literal values are checked when the model is built; this checks the
+        others for the values in ``p``: inertias, stiffness, damping,
+        backlash and the stiffness laws' arguments (e.g. ``1 < epsilon <
+        2 - 2 ramp``), and the gear data of every mesh (whole tooth counts
+        >= 1, base-radius ratio = tooth ratio, see :func:`gear_tooth_counts`).
+        Called by :meth:`train_period`, :meth:`default_params`,
+        :meth:`params` and the modal analysis.
+
+        Raises
+        ------
+        ModelError
+            Naming the element, the value and the allowed range.
+        ParameterError
+            ``p`` is not a parameter set of this model.
+        """
+        pv = self._param_vector(p)
+        if self._checks:
+            vals = np.array(self.f_checks(pv)).ravel()
+            for c, v in zip(self._checks, vals):
+                c.test(float(v), self.name)
+        self.tooth_counts(p)
+
+    def tooth_counts(self, p: ParameterSet, check: bool = True) -> list[tuple]:
+        """Tooth counts ``(z_a, z_b)`` of every mesh (ints), see :func:`gear_tooth_counts`.
+
+        With ``check=False`` nothing is raised: the counts are the values as
+        given (floats, ``z_b = teeth * r_b / r_a`` when not given)."""
+        g = np.array(self.f_gear(self._param_vector(p))).ravel().reshape(-1, 4) if self.meshes else []
+        out = []
+        for m, (r_a, r_b, z_a, z_b) in zip(self.meshes, g):
+            z_b = None if m.teeth_b is None else float(z_b)
+            if check:
+                out.append(gear_tooth_counts(m.name, float(r_a), float(r_b), float(z_a), z_b, self.name))
+            else:
+                out.append((float(z_a), float(z_a * r_b / r_a) if z_b is None else z_b))
+        return out
+
+    def tooth_ratios(self, p: ParameterSet) -> dict[str, Fraction]:
+        """Kinematic ratio of every body from the tooth counts (exact
+        ``Fraction``; 1 for the reference body): the counterpart of
+        :meth:`ratios`, which follows the base radii."""
+        z = self.tooth_counts(p)
+        g = {self.builder.reference: Fraction(1)}
+        edges = [(s.a, s.b, Fraction(1)) for s in self.shafts] + \
+                [(m.a, m.b, Fraction(za, zb)) for m, (za, zb) in zip(self.meshes, z)]
+        changed = True
+        while changed:
+            changed = False
+            for a, bb, q in edges:
+                if a in g and bb not in g:
+                    g[bb] = g[a] * q; changed = True
+                elif bb in g and a not in g:
+                    g[a] = g[bb] / q; changed = True
+        return g
+
+    def train_period(self, p: ParameterSet, w_ref: float, section_mesh: int = 0,
+                     check: bool = True) -> TrainPeriod:
+        """The fundamental period of the whole train, exact from the tooth counts.
+
+        Every mesh ``j`` makes ``q_j = z_j g_j`` tooth passes per revolution
+        of the reference body (``z_j`` the teeth of its driving gear, ``g_j``
+        that gear's kinematic ratio from the tooth counts, a fraction).  The
+        motion of the train repeats after ``R`` reference revolutions, the
+        least ``R`` for which every ``R q_j`` is whole (the least common
+        multiple of the mesh periods, :func:`lcm_of_periods`).  Example:
+        20:30 then 23:46 gives 30 cycles of mesh 1 = 23 cycles of mesh 2 =
+        one revolution of the intermediate shaft.  A single mesh gives 1
+        cycle.
+
+        Parameters
+        ----------
+        p : ParameterSet
+            Parameter values; checked first (:meth:`check_params`) unless
+            ``check=False``.
+        w_ref : float
+            Reference speed (rad/s), nonzero (the operating speed).
+        section_mesh : int
+            Mesh whose tooth passes are the Poincare section (default the
+            first, as :meth:`mgtool.simulate.Simulator.run` counts sections).
+        check : bool
+            ``False`` skips the checks: tooth counts that are not whole then
+            give ``rational=False`` (one cycle of the section mesh).
+
+        Returns
+        -------
+        TrainPeriod
+            ``too_long`` (and a note with the numbers) when the fastest mesh
+            makes more than :data:`LONG_TRAIN_CYCLES` cycles per period.
+
+        Raises
+        ------
+        ModelError
+            No mesh, bad gear data (with ``check``).
+        ParameterError
+            ``w_ref`` not a finite nonzero speed, ``section_mesh`` out of range.
+        """
+        if not self.meshes:
+            raise ModelError(f"model {self.name!r} has no gear mesh: no train period")
+        if not (isinstance(section_mesh, (int, np.integer)) and 0 <= section_mesh < len(self.meshes)):
+            raise ParameterError(f"section_mesh = {section_mesh!r} must be a mesh index "
+                                 f"0..{len(self.meshes) - 1} of model {self.name!r}")
+        w_ref = float(w_ref)
+        if not (math.isfinite(w_ref) and w_ref != 0):
+            raise ParameterError(f"w_ref = {w_ref:g} rad/s must be a finite, nonzero speed")
+        if check:
+            self.check_params(p)
+        names = [m.name for m in self.meshes]
+        f = [abs(self.mesh_frequency(p, w_ref, j)) for j in range(len(self.meshes))]
+        sec = names[section_mesh]
+        try:
+            z = self.tooth_counts(p)
+        except ModelError:
+            if check:
+                raise
+            z = None
+        if z is None:
+            z = self.tooth_counts(p, check=False)
+            cyc = {n: f[j] / f[section_mesh] for j, n in enumerate(names)}
+            r_rad = self.ratios(p)
+            t_sec = 1.0 / f[section_mesh]
+            revs = {b: abs(g * w_ref) * t_sec / (2 * math.pi) for b, g in r_rad.items()}
+            note = (f"tooth counts {z} are not whole numbers in tooth ratio: the train has no common period; "
+                    f"analyse over a chosen number of cycles of mesh {sec!r} instead")
+            return TrainPeriod(cyc, t_sec, section_mesh, 1, revs, rational=False, note=note)
+        g = self.tooth_ratios(p)
+        q = [Fraction(z[j][0]) * abs(g[m.a]) for j, m in enumerate(self.meshes)]
+        R = lcm_of_periods(q)
+        cycles = {n: int(R * q[j]) for j, n in enumerate(names)}
+        n_sec = cycles[sec]
+        seconds = n_sec / f[section_mesh]
+        drift = max(abs(cycles[n] - seconds * f[j]) for j, n in enumerate(names))
+        revs = {b: R * abs(gb) for b, gb in g.items()}
+        fastest = max(names, key=lambda n: cycles[n])
+        too_long = cycles[fastest] > LONG_TRAIN_CYCLES
+        notes = []
+        if too_long:
+            notes.append(f"the train period is {cycles[fastest]} cycles of mesh {fastest!r} "
+                         f"({seconds:.6g} s), more than {LONG_TRAIN_CYCLES}: analyse over a chosen "
+                         f"number of cycles of mesh {sec!r} instead")
+        if drift > 1e-9:
+            notes.append(f"the base radii are in tooth ratio only to {drift:.3g} cycles per "
+                         f"period: the motion is not exactly periodic over {seconds:.6g} s")
+        return TrainPeriod(cycles, seconds, section_mesh, n_sec, revs, True, too_long,
+                           float(drift), "; ".join(notes))
 
     def output_function(self, exprs: dict[str, ca.SX]) -> ca.Function:
         """Compile extra output expressions of the model's symbols."""
