@@ -10,7 +10,9 @@ import pytest
 from mgtool.errors import OperatingPointError, ParameterError
 from mgtool.loading import load_model
 from mgtool.motor import operating_speed
-from mgtool.params import Parameter, ParameterSet, parse_assignments
+from mgtool.errors import ModelError
+from mgtool.params import (Constraint, Parameter, ParameterSet, ParameterTable, as_params, derive,
+                           less_equal, parse_assignments, parse_quantity)
 
 
 @pytest.fixture(scope="module")
@@ -225,3 +227,152 @@ def test_parse_assignments():
         parse_assignments(["=1"])
     with pytest.raises(ParameterError, match="'J_l' is not a number"):
         parse_assignments(["J_l=abc"])
+
+
+def test_parse_assignments_with_units_and_specs(model):
+    # without the model's table a quantity stays a string, converted by the ParameterSet
+    got = parse_assignments(["J_l=3 kg cm^2", "T_l=20 N*m"])
+    assert got == {"J_l": "3 kg cm^2", "T_l": "20 N*m"}
+    p = model.default_params().replace(**got)
+    assert p["J_l"] == pytest.approx(3e-4, rel=1e-14) and p["T_l"] == 20.0
+    # with it, SI floats, range checked, unknown names with the closest one
+    assert parse_assignments(["J_l=3 kg cm^2"], model.parameters)["J_l"] == pytest.approx(3e-4, rel=1e-14)
+    with pytest.raises(ParameterError, match=r"unknown parameter 'J_ll' \(did you mean 'J_l'\?\)"):
+        parse_assignments(["J_ll=1e-3"], model.parameters)
+    with pytest.raises(ParameterError, match=r"--set 'J_l=-3 kg cm\^2'.*outside"):
+        parse_assignments(["J_l=-3 kg cm^2"], model.parameters)
+    with pytest.raises(ParameterError, match="not a number nor a quantity with a known unit"):
+        parse_assignments(["J_l=3 bananas"])
+
+
+# ------------------------------------------------------------------ units
+@pytest.mark.parametrize("text,unit,si", [
+    ("3 kg cm^2", "kg m^2", 3e-4), ("20 N*m", "N m", 20.0), ("1500 rpm", "rad/s", 50 * math.pi),
+    ("2 kN m/deg", "N m/rad", 2e3 * 180 / math.pi), ("0.1 mm", "m", 1e-4), ("5e-4", "m", 5e-4),
+    ("230 V", "V", 230.0), ("0.5 kohm", "ohm", 500.0), ("1.5", "1", 1.5),
+])
+def test_quantities_converted_to_si(text, unit, si):
+    assert parse_quantity(text, unit) == pytest.approx(si, rel=1e-12)
+
+
+@pytest.mark.parametrize("text,unit,pattern", [
+    ("3 kg m", "kg m^2", r"'3 kg m' has unit kg \* m \(\[mass\] \* \[length\]\), incompatible with "
+                         r"the parameter's SI unit kg m\^2"),
+    ("20 N", "N m", "incompatible with the parameter's SI unit N m"),
+    ("3", "kg m^2", None),  # a bare number is SI, accepted
+    ("3 kg/", "kg m^2", "not a number nor a quantity"),
+    ("kg", "kg m^2", "not a number"),
+    ("10 Hz", "rad/s", "Hz, ambiguous .* give rad/s or rpm"),
+])
+def test_quantity_errors(text, unit, pattern):
+    if pattern is None:
+        assert parse_quantity(text, unit) == 3.0
+        return
+    with pytest.raises(ParameterError, match=pattern):
+        parse_quantity(text, unit, "J_l")
+
+
+def test_quantity_in_toml_and_errors_name_the_file(tmp_path, p0):
+    f = tmp_path / "u.toml"
+    f.write_text('[params]\nJ_l = "3 kg cm^2"\nT_l = "20 N*m"\nbacklash = "0.1 mm"\n')
+    r = p0.load(f)
+    assert r["J_l"] == pytest.approx(3e-4, rel=1e-14)
+    assert (r["T_l"], r["backlash"]) == (20.0, pytest.approx(1e-4, rel=1e-14))
+    f.write_text('[params]\nJ_l = "3 kg m"\n')
+    with pytest.raises(ParameterError) as ei:
+        p0.load(f)
+    msg = str(ei.value)
+    assert str(f) in msg and "'J_l'" in msg and "kg * m" in msg and "SI unit kg m^2" in msg
+
+
+# ------------------------------------------------------------------ TOML structure
+@pytest.mark.parametrize("text,pattern", [
+    ("[params]\nJ_ll = 1e-3\n", r"unknown parameter 'J_ll' \(did you mean 'J_l'\?\)"),
+    ("J_l = 1e-3\n[params]\nT_l = 20.0\n", r"'J_l' is above the \[params\] table.*move it into \[params\]"),
+    ("model = 'paper'\n[params]\nT_l = 20.0\n", r"unknown key 'model'.*keys above \[params\]"),
+    ("[params]\nT_l = 20.0\n[parms2]\nx = 1\n", r"unknown table \[parms2\] \(did you mean 'params'\?\)"),
+    ("[parms]\nJ_l = 1e-3\n", r"unknown table \[parms\] \(did you mean 'params'\?\)"),
+    ("[params]\n[params.motor]\nR_1 = 1.0\n", r"unknown table \[params.motor\]"),
+    ("T_ll = 2.0\n", r"unknown parameter 'T_ll' \(did you mean 'T_l'\?\)"),
+])
+def test_toml_unknown_keys_and_tables(tmp_path, p0, text, pattern):
+    f = tmp_path / "bad.toml"
+    f.write_text(text)
+    with pytest.raises(ParameterError, match=pattern) as ei:
+        p0.load(f)
+    assert str(f) in str(ei.value)
+
+
+def test_toml_not_utf8_and_directory(tmp_path, p0):
+    f = tmp_path / "latin1.toml"
+    f.write_bytes("# Lastmoment \u00e4nderung\n[params]\nT_l = 20.0\n".encode("latin-1"))
+    with pytest.raises(ParameterError, match=rf"{f.name} is not UTF-8 text \(byte 0xe4"):
+        p0.load(f)
+    with pytest.raises(ParameterError, match="is a directory"):
+        p0.load(tmp_path)
+
+
+# ------------------------------------------------------------------ constraints
+def test_paper_model_requires_k_min_le_k_max(model, p0):
+    with pytest.raises(ParameterError, match=r"k_min = 3e\+08 N/m, k_max = 2.06e\+08 N/m violate "
+                                             r"the constraint k_min <= k_max"):
+        p0.replace(k_min=3e8)
+    with pytest.raises(ParameterError, match="k_min <= k_max"):
+        model.params(k_max=1e8)
+    assert p0.replace(k_min=2.06e8)["k_min"] == 2.06e8  # equal: a constant stiffness
+
+
+def test_constraint_forms():
+    J = Parameter("a", "m", 1.0)
+    K = Parameter("b", "m", 2.0)
+    t = ParameterTable([J, K], [(lambda v: v["a"] < v["b"], "a < b")])
+    assert ParameterSet(t)["a"] == 1.0
+    with pytest.raises(ParameterError, match="violate the constraint a < b"):
+        ParameterSet(t, {"a": 3.0})
+    with pytest.raises(ModelError, match="unknown parameter"):
+        ParameterTable([J], [less_equal("a", "zz")])
+    with pytest.raises(ModelError, match="constraint must be"):
+        ParameterTable([J], ["a < b"])
+    with pytest.raises(ModelError, match="duplicate parameter names a"):
+        ParameterTable([J, J])
+    c = Constraint("a == 1", lambda v: v["a"] == 1.0)
+    with pytest.raises(ParameterError, match="violate the constraint a == 1"):
+        ParameterSet([J, K], {"a": 2.0}, constraints=[c])
+
+
+# ------------------------------------------------------------------ derive
+def test_derive_replace_drop_extend():
+    from mgtool.models import paper_4dof
+    base = paper_4dof.PARAMETERS
+    J_f = Parameter("J_f", "kg m^2", 0.01, lower=0.0, lower_open=True, description="flywheel")
+    t = derive(base, replace={"J_l": {"default": 1e-3}, "k_m1": Parameter("k_mf", "N m/rad", 5e5)},
+               drop=["backlash", "k_max"], extend=[J_f])
+    assert t.names[-1] == "J_f" and "backlash" not in t.names and "k_mf" in t.names
+    assert t.spec("J_l").default == 1e-3 and t.spec("J_l").unit == "kg m^2"
+    assert len(t) == len(base) - 2 + 1
+    assert t.constraints == ()  # k_min <= k_max went with k_max
+    assert derive(base).constraints == base.constraints
+    assert t.derive(drop=["J_f"]).names == t.names[:-1]
+    with pytest.raises(ParameterError, match=r"unknown parameter 'J_ll' \(did you mean 'J_l'\?\)"):
+        derive(base, drop=["J_ll"])
+    with pytest.raises(ParameterError, match=r"no field 'defualt' \(did you mean 'default'\?\)"):
+        derive(base, replace={"J_l": {"defualt": 1.0}})
+
+
+# ------------------------------------------------------------------ as_params
+def test_as_params_mapping_set_and_errors(model, p0):
+    p = as_params(model, {"J_l": "30 kg cm^2"})
+    assert p["J_l"] == pytest.approx(3e-3) and p["T_l"] == p0["T_l"]
+    assert as_params(model, p0) is p0
+    assert as_params(model, p0, J_l=1e-3)["J_l"] == 1e-3
+    assert as_params(model) == p0
+    with pytest.raises(ParameterError, match=r"unknown parameter 'J_x'.*model 'paper_4dof'"):
+        as_params(model, {"J_x": 1.0})
+    with pytest.raises(ParameterError, match="must be a ParameterSet or a mapping.*got list"):
+        as_params(model, [1.0, 2.0])
+    rattle = load_model("gear_rattle_1dof")
+    with pytest.raises(ParameterError) as ei:
+        as_params(model, rattle.default_params())
+    msg = str(ei.value)
+    assert "another model" in msg and "not parameters of model 'paper_4dof': Omega, T_drag" in msg
+    assert "missing: J_m, J_1" in msg
