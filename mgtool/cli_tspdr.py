@@ -8,28 +8,31 @@ from .errors import ParameterError
 
 
 def _reading_args(sp):
-    sp.add_argument("--reading", choices=("table2", "mirror"), default="table2",
-                    help="which points are B and D (docs/margins.md); default table2")
+    sp.add_argument("--reading", default="table2",
+                    help="named reading of Sect. 3.2 (docs/margins.md, section 7): table2 (default), "
+                         "mirror, step, step_wide, ramp_ends, ramp_start, orbit_energy")
+    sp.add_argument("--mesh", default=None, metavar="NAME",
+                    help="the mesh analysed (its partition and its K, L markers); default the first")
     sp.add_argument("--marker", type=float, default=0.5,
                     help="position of K and L on the stiffness ramps, 0 (start) .. 1 (end); default 0.5")
 
 
 def _config(args):
-    from .margins import MIRROR_READING, TABLE2_READING, TSPDR
+    from .margins import reading
     if not 0.0 <= args.marker <= 1.0:
         raise ParameterError(f"--marker {args.marker:g} outside the allowed range [0, 1]")
-    pts = TABLE2_READING if args.reading == "table2" else MIRROR_READING
-    return TSPDR(points=dict(pts))
+    rd = reading(args.reading)
+    return rd.config, rd.build_options(args.marker)
 
 
 def cmd_margins(args):
-    from .loading import load_model
-    from .margins import MarginAnalysis
+    from .margins import MarginAnalysis, load_for_reading, reading
     from .report import write_json
     model, p, opts = _setup(args)
-    if args.marker != 0.5:
-        model = load_model(args.model, marker_position=args.marker)
-    an = MarginAnalysis(model, opts, _config(args))
+    config, build = _config(args)
+    if build:
+        model = load_for_reading(args.model, reading(args.reading), args.marker)
+    an = MarginAnalysis(model, opts, config, mesh=args.mesh)
     mg, ss = an.margins(p)
     print(f"margins at {', '.join(f'{k}={p[k]:g}' for k in p if k == 'J_l')}: "
           + "  ".join(f"eta_{k} = {v:.6g}{' (eta_R, rad/s)' if mg.uses_eta_R[k] else ''}"
@@ -59,10 +62,10 @@ def cmd_critical(args):
     lo, hi = parse_pair(args.range)
     base = {k: v for k, v in p.items() if v != model.default_params()[k]}
     names = tuple(args.margins.split(","))
+    config, build = _config(args)
     res = critical_values(args.model, base, args.param, lo, hi, names=names,
-                          scan_points=args.scan, xtol=args.xtol, options=opts, config=_config(args),
-                          build_options={"marker_position": args.marker} if args.marker != 0.5 else None,
-                          workers=args.workers)
+                          scan_points=args.scan, xtol=args.xtol, options=opts, config=config,
+                          build_options=build or None, workers=args.workers, mesh=args.mesh)
     unit = res.unit
     for k, cv in res.values.items():
         if math.isnan(cv.value):

@@ -29,6 +29,12 @@ reasoning and its check against Table 2 are in docs/margins.md):
 
 Every point is an event located by the integrator (``Solution.events``),
 never a grid sample.
+
+Other readings of the same text are named in :data:`READINGS` (``mgtool
+margins --reading NAME``); each combines a :class:`TSPDR` configuration and
+model build options (where K and L sit, Eq. 3 with or without ramps).  With
+several meshes, ``MarginAnalysis(..., mesh=NAME)`` analyses one of them: the
+partition at that mesh and the K, L markers of that mesh only.
 """
 from __future__ import annotations
 
@@ -37,10 +43,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import MgtoolError
+from .errors import MgtoolError, ModelError, ParameterError
 from .loading import mesh_partition
 from .reduce import cccoi_rm
-from .simulate import OutputEvent, SolverOptions, steady_simulator, steady_state
+from .simulate import OutputEvent, SolverOptions, static_equilibrium, steady_simulator, steady_state
 
 V_ZERO, V_EXT = "v_zero", "v_extremum"
 
@@ -122,12 +128,111 @@ class TSPDR:
     extrema on a stiffness ramp from the energy fit; ``max_fit_points`` keeps
     at most that many extrema, the first after the window start (Fig. 7 shows
     five).  ``eta_R_for``: points for which Eq. (10) replaces Eq. (9) when the
-    point's zero comes after the alteration (the paper: D)."""
+    point's zero comes after the alteration (the paper: D).  ``energy``:
+    ``"fit"`` (the paper's exponential fit through points 1-5, Fig. 7b) or
+    ``"orbit"`` (the energy of the reduced orbit itself, ``v^2 + w^2 (delta -
+    delta_O)^2`` with ``w`` the angular natural frequency of mode 2 at the
+    window's stiffness and ``delta_O`` the window's focus)."""
     points: dict = field(default_factory=lambda: dict(TABLE2_READING))
     fit_skip_ramps: bool = True
     max_fit_points: int = 5
     analyse_cycles: int = 2
     eta_R_for: tuple = ("D",)
+    energy: str = "fit"
+
+
+@dataclass(frozen=True)
+class Reading:
+    """A named reading of Sect. 3.2: a margin configuration plus the model
+    build options it needs (``build``: ``(name, value)`` pairs passed to the
+    model's ``build()``), with the sentence of the paper it reads."""
+    name: str
+    summary: str
+    paper: str
+    config: TSPDR
+    build: tuple = ()
+
+    def build_options(self, marker: float | None = None) -> dict:
+        """The build options, with ``marker`` (K and L on the ramps, 0..1)
+        overriding the reading's marker position where it has ramps."""
+        opts = dict(self.build)
+        if marker is not None and marker != 0.5:
+            if opts.get("stiffness", "trapezoid") != "trapezoid":
+                raise ParameterError(f"--marker {marker:g} applies to the trapezoidal stiffness only; "
+                                     f"reading {self.name!r} has steps (no ramps)")
+            opts.pop("k_marker", None); opts.pop("l_marker", None)
+            opts["marker_position"] = marker
+        return opts
+
+
+_K_TEXT = ("K is the point where meshing stiffness alters from single-pair to double-pair mesh. "
+           "A and C are the points where the velocity is zero. (Sect. 3.2)")
+#: The readings of Sect. 3.2 the tool implements, by name (docs/margins.md,
+#: section 7).  ``table2`` is the default.
+READINGS = {r.name: r for r in (
+    Reading("table2", "K, L at the ramp mid-points; C, A = 1st, 2nd right turning point after L; "
+            "D, B = 2nd, 3rd velocity maximum after K; exponential energy fit",
+            _K_TEXT + " 'Similarly, the stability margins for points B and D.' (B, D where Table 2's "
+            "eta_B and eta_D imply one decay rate per row)", TSPDR()),
+    Reading("mirror", "as table2, but D, B = 1st, 2nd left turning point (velocity zero, - to +) after K",
+            "'Point Q is corresponding to D in Fig. 7, where the angular velocity reaches 0.' (Sect. 3.2, "
+            "Fig. 8)", TSPDR(points=dict(MIRROR_READING))),
+    Reading("step", "Eq. 3 as a step change (no ramps) at the ramp mid-points x = 1.91 - eps and 0.97, "
+            "K and L on the steps; points as table2",
+            "'The transition period between the single-pair mesh and double-pair mesh is taken as 0.' "
+            "(Sect. 2, below Eq. 3)", TSPDR(), (("stiffness", "step_mid"),)),
+    Reading("step_wide", "Eq. 3 as a step change at x = 1.88 - eps and 1 (the double-pair zone widest); "
+            "points as table2",
+            "'The transition period between the single-pair mesh and double-pair mesh is taken as 0.' "
+            "with the double-pair zone of Eq. 3 from 1.88 - eps to 1", TSPDR(), (("stiffness", "step_wide"),)),
+    Reading("ramp_ends", "ramps of Eq. 3 kept; K at the start of the ramp up, L at the end of the ramp "
+            "down (where the stiffness leaves k_min / returns to k_min); points as table2",
+            "'K is the point where meshing stiffness alters from single-pair to double-pair mesh' read as "
+            "the first departure from k_min, L as the return to it", TSPDR(),
+            (("k_marker", 0.0), ("l_marker", 1.0))),
+    Reading("ramp_start", "ramps kept; K and L at the start of their ramps; points as table2",
+            "'K is the point where meshing stiffness alters ...' read as the start of each alteration",
+            TSPDR(), (("marker_position", 0.0),)),
+    Reading("orbit_energy", "as table2, but E = v^2 + w^2 (delta - delta_O)^2 of the reduced orbit at K "
+            "and at the point instead of the exponential fit",
+            "'the system energy is equal to kinetic energy (m v^2/2 ...) at points 1-5' read as the full "
+            "oscillator energy at every point, not only at the extrema (Sect. 3.2)", TSPDR(energy="orbit")),
+)}
+DEFAULT_READING = "table2"
+
+
+def reading(name: str) -> Reading:
+    """The reading called ``name`` (:data:`READINGS`); a clear error otherwise."""
+    try:
+        return READINGS[name]
+    except KeyError:
+        raise ParameterError(f"reading {name!r} unknown; allowed: {', '.join(READINGS)}") from None
+
+
+def load_for_reading(model_spec: str, rd: Reading, marker: float | None = None):
+    """The model built with the reading's options (a clear error when the
+    model's ``build()`` does not accept them)."""
+    from .loading import load_model
+    opts = rd.build_options(marker)
+    try:
+        return load_model(model_spec, **opts)
+    except TypeError as e:
+        raise ModelError(f"reading {rd.name!r} needs the build options {opts} that model "
+                         f"{model_spec!r} does not accept ({e}); use reading table2 or mirror") from None
+
+
+def mesh_index(model, mesh: str | int | None) -> int:
+    """Index of the mesh called ``mesh`` (a name, an index, or None: the first)."""
+    names = [m.name for m in model.meshes]
+    if not names:
+        raise ModelError(f"model {model.name!r} has no gear mesh: TSPDR needs one")
+    if mesh is None:
+        return 0
+    if isinstance(mesh, int) and 0 <= mesh < len(names):
+        return mesh
+    if mesh in names:
+        return names.index(mesh)
+    raise ParameterError(f"--mesh {mesh!r} is not a mesh of model {model.name!r}; meshes: {', '.join(names)}")
 
 
 def reduced_events():
@@ -140,14 +245,37 @@ class MarginAnalysis:
     events the margins need; then :meth:`margins` for any parameter set."""
 
     def __init__(self, model, options: SolverOptions = SolverOptions(), config: TSPDR = TSPDR(),
-                 partition=None):
+                 partition=None, mesh: str | int | None = None):
         self.model = model
         self.options = options
         self.config = config
-        self.S, self.A = partition or mesh_partition(model)
+        if config.energy not in ("fit", "orbit"):
+            raise ParameterError(f"energy {config.energy!r} unknown; allowed: fit, orbit")
+        self.mesh_index = mesh_index(model, mesh)
+        self.S, self.A = partition or mesh_partition(model, self.mesh_index)
         self.reduced = cccoi_rm(model, self.S, self.A)
         self.f_red = model.output_function(self.reduced)
-        self.sim = steady_simulator(model, options, reduced_events(), self.reduced)
+        # K, L of the chosen mesh: the model's own marker events when it has
+        # one mesh; for several meshes (whose markers all share the kinds K, L)
+        # the chosen mesh's markers are logged again under kinds of their own
+        mesh_ = model.meshes[self.mesh_index]
+        kinds = {mk.kind for mk in mesh_.markers}
+        if not {"K", "L"} <= kinds:
+            raise ModelError(f"mesh {mesh_.name!r} has no K/L markers (its stiffness law defines "
+                             f"{sorted(kinds) or 'none'})")
+        events, extra = list(reduced_events()), dict(self.reduced)
+        if len(model.meshes) == 1:
+            self.alteration_kind = {"K": "K", "L": "L"}
+        else:
+            pos = model.output_exprs[f"{mesh_.name}_position"]
+            self.alteration_kind = {}
+            for mk in mesh_.markers:
+                if mk.kind in ("K", "L"):
+                    kind = f"{mk.kind}@{mesh_.name}"
+                    extra[f"marker_{kind}"] = pos - mk.position
+                    events.append(OutputEvent(kind, f"marker_{kind}", +1))
+                    self.alteration_kind[mk.kind] = kind
+        self.sim = steady_simulator(model, options, tuple(events), extra)
 
     def steady(self, p, **kw):
         if kw.get("start") is not None:
@@ -178,11 +306,11 @@ class MarginAnalysis:
         sol = ss.solution
         ev = sol.events
         notes = []
-        Ks = [e for e in ev if e.kind == "K"]
-        Ls = [e for e in ev if e.kind == "L"]
+        Ks = [e for e in ev if e.kind == self.alteration_kind["K"]]
+        Ls = [e for e in ev if e.kind == self.alteration_kind["L"]]
         if not Ks or not Ls:
             raise MgtoolError("no K/L alteration in the analysed cycles (is the mesh turning?)")
-        ramps = self._ramp_intervals(ev)
+        ramps = self._ramp_intervals(ev, self._mesh_guards())
         eta, uses_R, points, fits = {}, {}, {}, {}
         signed = {}  # Eq. (9) even past the alteration (negative there)
         lead = {}  # t_alteration - t_point (s): the sign of Eq. (9), fit-free
@@ -210,7 +338,8 @@ class MarginAnalysis:
                                  f"the energy fit uses the ramp extrema too")
             exts = exts[: self.config.max_fit_points]
             fits[label] = self._fit([self._point(str(i + 1), e, sol) for i, e in enumerate(exts)])
-            points["K" if label == "single" else "L"] = self._point(alt.kind, alt, sol)
+            points["K" if label == "single" else "L"] = self._point("K" if label == "single" else "L", alt, sol)
+        orbit_energy = self._orbit_energy(sol.params, sol.w_ref) if self.config.energy == "orbit" else None
         for nm, (label, kind, ordinal) in self.config.points.items():
             start, alt, nxt = windows[label]
             fit = fits.get(label)
@@ -228,7 +357,12 @@ class MarginAnalysis:
             z = cands[ordinal - 1]
             points[nm] = self._point(nm, z, sol)
             lead[nm] = alt.t - z.t
-            if fit is not None:
+            if orbit_energy is not None:
+                E = orbit_energy[label]
+                pk = points["K" if label == "single" else "L"]
+                signed[nm] = float(1.0 - E(pk) / E(points[nm]))
+                eta[nm] = signed[nm]
+            elif fit is not None:
                 signed[nm] = float(1.0 - math.exp(-fit.decay * (alt.t - z.t)))
                 eta[nm] = signed[nm]
             if z.t > alt.t and nm in self.config.eta_R_for:
@@ -241,18 +375,57 @@ class MarginAnalysis:
                     points["R"] = pr
                     eta[nm] = abs(pr.velocity)
                     uses_R[nm] = True
-                    notes.append(f"{nm}: alteration {alt.kind} precedes the point; "
+                    notes.append(f"{nm}: alteration {'K' if label == 'single' else 'L'} precedes the point; "
                                  f"eta_R = |v_R| (Eq. 10) used, in rad/s")
         return Margins(eta, uses_R, points, fits, tuple(notes), signed, lead), ss
 
+    def _mesh_guards(self):
+        info = getattr(self.model, "guard_info", None)
+        if info is None:
+            return None
+        return {i for i, (j, _) in enumerate(info) if j == self.mesh_index}
+
     @staticmethod
-    def _ramp_intervals(ev):
+    def _ramp_intervals(ev, guards=None):
+        """Stiffness-ramp intervals (s) of the mesh whose guards are ``guards``
+        (all meshes when None)."""
         out, start = [], None
         for e in ev:
+            if guards is not None and e.guard not in guards:
+                continue
             if e.kind == "ramp_start":
                 start = e.t
             elif e.kind == "ramp_end" and start is not None:
                 out.append((start, e.t)); start = None
+        return out
+
+    def foci(self, p, w_ref) -> dict:
+        """Reduced twist (rad) of the foci O1 (single-pair, the lowest
+        stiffness of the chosen mesh) and O2 (double-pair, the highest):
+        the static equilibria with that mesh stiffness frozen."""
+        m = self.model
+        ks = [m.value(x.k_start, p) for x in m.meshes[self.mesh_index].phases]
+        out = {}
+        for label, k in (("single", min(ks)), ("double", max(ks))):
+            stiff = [None] * len(m.meshes)
+            for j, mj in enumerate(m.meshes):  # the other meshes at their mean level
+                kj = [m.value(x.k_start, p) for x in mj.phases]
+                stiff[j] = k if j == self.mesh_index else 0.5 * (min(kj) + max(kj))
+            x, d = static_equilibrium(m, p, w_ref, mesh_stiffness=stiff if len(stiff) > 1 else k,
+                                      return_mode=True)
+            out[label] = float(np.array(self.f_red(0.0, x, p.vector(), d, w_ref))[0, 0])
+        return out
+
+    def _orbit_energy(self, p, w_ref):
+        """``E(point) = v^2 + w^2 (delta - delta_O)^2`` per window (rad^2/s^2),
+        ``w`` (rad/s) from mode 2 of :mod:`mgtool.modal` at the window's
+        stiffness, ``delta_O`` its focus."""
+        from .modal import natural_frequency
+        foc = self.foci(p, w_ref)
+        out = {}
+        for label in ("single", "double"):
+            w = 2 * math.pi * natural_frequency(self.model, p, 2, label)
+            out[label] = (lambda q, w=w, d0=foc[label]: q.velocity ** 2 + (w * (q.delta - d0)) ** 2)
         return out
 
     @staticmethod

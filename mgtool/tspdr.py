@@ -19,10 +19,10 @@ import numpy as np
 
 from .errors import MgtoolError, ParameterError, SearchError
 from .loading import load_model
-from .margins import MarginAnalysis, TSPDR
+from .margins import MarginAnalysis, TSPDR, mesh_index
 from .orbit import count_by_part, self_intersections
 from .search import find_zero
-from .simulate import SolverOptions, static_equilibrium
+from .simulate import SolverOptions
 
 NAMES = ("A", "B", "C", "D")
 
@@ -51,9 +51,9 @@ class Evaluation:
 _W = {}
 
 
-def _worker_init(model_spec, build_options, options, config, tol):
+def _worker_init(model_spec, build_options, options, config, tol, mesh=None):
     _W["model"] = load_model(model_spec, **dict(build_options))
-    _W["an"] = MarginAnalysis(_W["model"], options, config)
+    _W["an"] = MarginAnalysis(_W["model"], options, config, mesh=mesh)
     _W["tol"] = tol
 
 
@@ -77,15 +77,10 @@ def motion_mode(an: MarginAnalysis, p, ss) -> tuple[int, int]:
 
 
 def focus_split(an, p, w):
-    """Twist half-way between the foci O1 (single-pair) and O2 (double-pair)."""
-    m = an.model
-    ph = m.meshes[0].phases
-    ks = [m.value(x.k_start, p) for x in ph]
-    foc = []
-    for k in (min(ks), max(ks)):
-        x, d = static_equilibrium(m, p, w, mesh_stiffness=k, return_mode=True)
-        foc.append(float(np.array(an.f_red(0.0, x, p.vector(), d, w))[0, 0]))
-    return 0.5 * (foc[0] + foc[1])
+    """Twist half-way between the foci O1 (single-pair) and O2 (double-pair)
+    of the analysed mesh (:meth:`MarginAnalysis.foci`)."""
+    foc = an.foci(p, w)
+    return 0.5 * (foc["single"] + foc["double"])
 
 
 def _eval_at(base, param, q, start=None):
@@ -113,6 +108,10 @@ def _search_task(args):
         ev = cache[q]
         if use_R:
             return ev.eta[name] if ev.uses_eta_R[name] else math.nan
+        if _W["an"].config.energy == "orbit":
+            # the orbit's own energy is not monotone in time: its Eq. (9) can
+            # vanish away from lead = 0, so follow the margin itself
+            return ev.signed[name]
         # the sign of Eq. (9) is that of the lead time, which needs no energy
         # fit: search its zero (same root, defined wherever the point exists)
         return ev.lead[name]
@@ -148,7 +147,7 @@ def critical_values(model_spec: str = "paper_4dof", base: dict | None = None, pa
                     lo: float = 5e-5, hi: float = 3e-2, *, names=NAMES, scan_points: int = 10,
                     xtol: float = 1e-5, tol: float = 1e-6, options: SolverOptions = SolverOptions(),
                     config: TSPDR = TSPDR(), build_options: dict | None = None, workers: int | None = None,
-                    eta_R: bool = True) -> CriticalAnalysis:
+                    eta_R: bool = True, mesh: str | None = None) -> CriticalAnalysis:
     """Critical values of ``param`` where the margins ``names`` vanish.
 
     An Eq. (9) margin vanishes where its point meets the alteration; it is
@@ -156,6 +155,8 @@ def critical_values(model_spec: str = "paper_4dof", base: dict | None = None, pa
     sign and root as Eq. (9) continued past the alteration, and defined even
     where the energy fit is not).  With ``eta_R`` the Eq. (10) margin of the
     points in ``config.eta_R_for`` is searched too (keys ``D_R``...).
+    ``mesh``: the mesh analysed (name; default the first): its partition and
+    its K, L markers (:class:`MarginAnalysis`).
     """
     t0 = time.perf_counter()
     build_options = dict(build_options or {})
@@ -163,6 +164,7 @@ def critical_values(model_spec: str = "paper_4dof", base: dict | None = None, pa
     p0 = model.default_params()
     base = dict(base or {})
     p0 = p0.replace(**base)
+    mesh_index(model, mesh)  # a bad mesh name fails here, before any work
     if param not in p0:
         raise ParameterError(f"unknown search parameter {param!r}; parameters: {', '.join(p0)}")
     spec = p0.specs[param]
@@ -175,7 +177,7 @@ def critical_values(model_spec: str = "paper_4dof", base: dict | None = None, pa
     log = lo > 0
     grid = np.geomspace(lo, hi, scan_points) if log else np.linspace(lo, hi, scan_points)
     workers = workers or min(2, os.cpu_count() or 1)
-    init = (model_spec, tuple(build_options.items()), options, config, tol)
+    init = (model_spec, tuple(build_options.items()), options, config, tol, mesh)
     bt = tuple(base.items())
     with ProcessPoolExecutor(workers, initializer=_worker_init, initargs=init) as ex:
         scan = list(ex.map(_eval_task, [(bt, param, float(q)) for q in grid]))
@@ -213,7 +215,8 @@ def critical_values(model_spec: str = "paper_4dof", base: dict | None = None, pa
                             {"lo": lo, "hi": hi, "scan_points": scan_points, "xtol": xtol,
                              "steady_tol": tol, "rtol": options.rtol, "atol": options.atol,
                              "reading": {k: list(v) for k, v in config.points.items()},
-                             "fit_skip_ramps": config.fit_skip_ramps, "build_options": build_options})
+                             "fit_skip_ramps": config.fit_skip_ramps, "energy": config.energy,
+                             "build_options": build_options, "mesh": model.meshes[mesh_index(model, mesh)].name})
 
 
 def count_changes(evs):

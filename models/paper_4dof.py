@@ -15,9 +15,10 @@ from __future__ import annotations
 
 import math
 
-from mgtool.model import ModelBuilder, trapezoidal_stiffness
+from mgtool.errors import ModelError
+from mgtool.model import Marker, MeshPhase, ModelBuilder, trapezoidal_stiffness
 from mgtool.motor import induction_torque, motor_law
-from mgtool.params import Parameter
+from mgtool.params import Parameter, ParameterTable, less_equal
 
 NAME = "paper_4dof"
 #: The paper's mesh frequency (Sect. 4: f_m = 620.3 Hz, 2 f_m = 1240.6 Hz).
@@ -71,10 +72,61 @@ PARAMETERS = (
     Parameter("X_1", "ohm", 2.2745, lower=0.0, description="stator leakage reactance"),
     Parameter("X_2", "ohm", 2.2745, lower=0.0, description="rotor leakage reactance (stator side)"),
 )
+PARAMETERS = ParameterTable(PARAMETERS, [less_equal("k_min", "k_max")])  # Eq. (3): single <= double pair
 
 
-def build(marker_position: float = 0.5):
-    """Build the hybrid model.  ``marker_position`` places K and L on the ramps."""
+#: The pitch fraction just before the tooth change, where a marker "at 1"
+#: sits (the mesh position wraps from 1 to 0 there, so a marker at exactly
+#: 1 would never be crossed); 1e-9 of a pitch is ~1.6e-12 s at f_m.
+END_OF_PITCH = 1.0 - 1e-9
+RAMP = 0.06  # the ramp width of Eq. 3 (fraction of the pitch)
+
+
+def mesh_stiffness_law(P, stiffness: str = "trapezoid", marker_position: float = 0.5,
+                       k_marker: float | None = None, l_marker: float | None = None):
+    """The mesh stiffness of Eq. (3) as ``(phases, markers)``.
+
+    ``stiffness``:
+
+    * ``"trapezoid"``: Eq. (3) with its ramps of 0.06 pitch.  ``K`` sits at
+      ``k_marker`` of the ramp up, ``L`` at ``l_marker`` of the ramp down
+      (0 start .. 1 end; both default to ``marker_position``);
+    * ``"step_mid"``: Eq. (3) as a step change (the paper: "The transition
+      period between the single-pair mesh and double-pair mesh is taken as
+      0"), the steps at the ramp mid-points x = 1.91 - eps and 0.97, with K
+      and L on them;
+    * ``"step_wide"``: steps at the ramp ends that make the double-pair zone
+      widest, x = 1.88 - eps and 1 (K, L there).
+    """
+    k_min, k_max, eps = P["k_min"], P["k_max"], P["epsilon"]
+    if stiffness == "trapezoid":
+        kpos = marker_position if k_marker is None else k_marker
+        lpos = marker_position if l_marker is None else l_marker
+        for nm, v in (("k_marker", kpos), ("l_marker", lpos)):
+            if not 0.0 <= v <= 1.0:
+                raise ModelError(f"{nm} = {v:g} outside the allowed range [0, 1] (fraction of the ramp)")
+        phases, _ = trapezoidal_stiffness(k_min, k_max, eps, RAMP)
+        up0, dn0 = phases[1].start, phases[3].start
+        return phases, (Marker("K", up0 + kpos * RAMP), Marker("L", dn0 + min(lpos * RAMP, END_OF_PITCH - 1 + RAMP)))
+    if stiffness == "step_mid":
+        xK, xL = 1.91 - eps, 0.97
+        phases = (MeshPhase("single", 0.0, xK, k_min, k_min), MeshPhase("double", xK, xL, k_max, k_max),
+                  MeshPhase("single_end", xL, 1.0, k_min, k_min))
+        return phases, (Marker("K", xK), Marker("L", xL))
+    if stiffness == "step_wide":
+        xK = 1.88 - eps
+        phases = (MeshPhase("single", 0.0, xK, k_min, k_min), MeshPhase("double", xK, 1.0, k_max, k_max))
+        return phases, (Marker("K", xK), Marker("L", END_OF_PITCH))
+    raise ModelError(f"stiffness {stiffness!r} unknown; allowed: trapezoid, step_mid, step_wide")
+
+
+def build(marker_position: float = 0.5, stiffness: str = "trapezoid",
+          k_marker: float | None = None, l_marker: float | None = None):
+    """Build the hybrid model.
+
+    ``stiffness``, ``marker_position``, ``k_marker``, ``l_marker``: the mesh
+    stiffness law and where K and L are logged (:func:`mesh_stiffness_law`;
+    the default is Eq. (3) with K, L at the ramp mid-points)."""
     b = ModelBuilder(NAME, PARAMETERS, __doc__.splitlines()[0])
     P = b.p
     b.body("motor", P["J_m"])
@@ -83,8 +135,7 @@ def build(marker_position: float = 0.5):
     b.body("load", P["J_l"])
     b.shaft("shaft_m1", "motor", "gear1", P["k_m1"], P["c_m1"])
     b.mesh("mesh", "gear1", "gear2", P["r_b1"], P["r_b2"], P["z_1"],
-           trapezoidal_stiffness(P["k_min"], P["k_max"], P["epsilon"],
-                                 marker_position=marker_position),
+           mesh_stiffness_law(P, stiffness, marker_position, k_marker, l_marker),
            P["c_m"], P["backlash"], P["gear_error"])
     b.shaft("shaft_21", "gear2", "load", P["k_21"], P["c_21"])
     torque, stable, outputs = motor_law(P)
