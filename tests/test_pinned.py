@@ -133,17 +133,24 @@ def test_floquet_leading_multiplier_is_pinned(J):
     assert abs(orb.period / pin["period"] - 1) <= PERIOD_REL
 
 
-@pytest.mark.slow
+#: docs/periodic.md, section 4: max |mu| at 0.98x, 1x, 1.02x of each critical value
+DOCS_FLOQUET = {"A": (0.37101, 0.37126, 0.37151), "B": (0.38381, 0.38431, 0.38481),
+                "D": (0.42199, 0.42317, 0.42434), "C": (0.44764, 0.44919, 0.45075)}
+
+
 @pytest.mark.parametrize("name", ["A", "B", "C", "D"])
-def test_floquet_multiplier_barely_changes_across_a_critical_value(name):
-    """README: the largest multiplier changes by < 0.4 % across every TSPDR
-    critical value (0.98x to 1.02x of it)."""
+def test_floquet_multiplier_is_smooth_across_a_critical_value(name):
+    """README / docs/periodic.md: at 0.98x / 1x / 1.02x of every critical value
+    max |mu| changes by < 0.4 % per step, smoothly; the docs' five digits."""
     model = load_model("paper_4dof")
     ps = PeriodicSolver(model)
     q = PINNED["critical"][name]["value"]
-    mu = [ps.shoot(model.default_params().replace(J_l=f * q)).floquet.max_modulus for f in (0.98, 1.02)]
-    assert 0.36 <= min(mu) and max(mu) <= 0.59
-    assert abs(mu[1] / mu[0] - 1) < 4e-3, (name, mu)
+    mu = [ps.shoot(model.default_params().replace(J_l=f * q)).floquet.max_modulus for f in (0.98, 1.0, 1.02)]
+    # the docs' five digits (half a unit 5e-6; D at 1x is printed 0.42317, computed 0.423165)
+    np.testing.assert_allclose(mu, DOCS_FLOQUET[name], rtol=0, atol=1e-5)
+    steps = np.diff(mu) / mu[:2]
+    assert np.all(np.abs(steps) < 4e-3), (name, mu)
+    assert abs(steps[1] - steps[0]) < 0.1 * abs(steps[0])  # smooth: no kink at the critical value
 
 
 def test_load_torque_from_eq4_by_hand():
