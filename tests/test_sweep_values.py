@@ -1,0 +1,80 @@
+"""Sweep values against direct calls at the same coordinates.
+
+A 3 x 2 grid (J_l x T_l) with steady state and margins: every point of the
+dataset, looked up by its coordinates, must equal ``steady_state`` /
+``MarginAnalysis.margins`` called directly with those parameter values
+(the sweep claims bit-for-bit results whichever process computes a point;
+compared at 1e-12 relative).  The mean mesh force depends on T_l alone
+(T_l / r_b2, a balance law), which pins the T_l coordinate of every point
+independently of the code; a transposed or shuffled grid fails both checks.
+"""
+import math
+
+import numpy as np
+import pytest
+
+xr = pytest.importorskip("xarray")
+
+from mgtool.loading import load_model  # noqa: E402
+from mgtool.margins import MarginAnalysis  # noqa: E402
+from mgtool.sweep import Study, open_study, parse_axis, run_sweep  # noqa: E402
+
+J_L = (3e-4, 2e-3, 7.5e-3)  # kg m^2: well inside A, between A and B, past D with separation
+T_L = (16.0, 24.0)  # N m
+REL = 1e-12
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sweep") / "grid.nc"
+    st = Study("paper_4dof", {}, (parse_axis("J_l=" + ",".join(map(repr, J_L))),
+                                  parse_axis("T_l=" + ",".join(map(repr, T_L)))),
+               compute=("steady", "margins"))
+    run_sweep(st, out, workers=2, progress=False)
+    ds = open_study(out)
+    yield st, ds
+    ds.close()
+
+
+@pytest.fixture(scope="module")
+def analysis():
+    return MarginAnalysis(load_model("paper_4dof"))
+
+
+def close(a, b, rel=REL):
+    if math.isnan(a) or math.isnan(b):
+        return math.isnan(a) and math.isnan(b)
+    return abs(a - b) <= rel * max(abs(a), abs(b), 1e-300)
+
+
+def test_grid_layout(study):
+    st, ds = study
+    assert ds["mesh_force_max"].dims == ("J_l", "T_l")
+    np.testing.assert_array_equal(ds["J_l"].values, J_L)
+    np.testing.assert_array_equal(ds["T_l"].values, T_L)
+    assert (ds["status"].values == "ok").all()
+    # the balance law fixes each point's T_l: mean force = T_l / r_b2 (to the
+    # sweep's periodicity tolerance 1e-7; measured 1.6e-9 at J_l = 7.5e-3)
+    r_b2 = load_model("paper_4dof").default_params()["r_b2"]
+    for T in T_L:
+        np.testing.assert_allclose(ds["mesh_force_mean"].sel(T_l=T).values, T / r_b2, rtol=1e-8)
+
+
+@pytest.mark.parametrize("J", J_L)
+@pytest.mark.parametrize("T", T_L)
+def test_point_equals_the_direct_call(study, analysis, J, T):
+    st, ds = study
+    pt = ds.sel(J_l=J, T_l=T)
+    p = analysis.model.default_params().replace(J_l=J, T_l=T)
+    ss = analysis.steady(p, tol=st.tol)
+    s = ss.summary()
+    for key, name in (("min", "mesh_force_min"), ("max", "mesh_force_max"), ("mean", "mesh_force_mean"),
+                      ("rms", "mesh_force_rms")):
+        assert close(float(pt[name]), s[key]), (J, T, name, float(pt[name]), s[key])
+    assert float(pt["separation"]) == float(s["separation"])
+    assert close(float(pt["period"]), ss.period)
+    mg, _ = analysis.margins(p, ss)
+    for k in "ABCD":
+        assert close(float(pt[f"eta_{k}"]), mg.eta[k]), (J, T, k)
+        assert close(float(pt[f"lead_{k}"]), mg.lead[k]), (J, T, k)
+        assert float(pt[f"uses_eta_R_{k}"]) == float(mg.uses_eta_R[k])
