@@ -16,3 +16,10 @@ from .motor import induction_torque, operating_speed  # noqa: F401
 from .simulate import (Event, OutputEvent, Simulator, Solution, SolverOptions,  # noqa: F401
                        SteadyState, simulate, static_equilibrium, steady_simulator, steady_state)
 from .loading import load_model, available_models  # noqa: F401
+# the model-building contract (docs/tutorial.md)
+from .params import (Constraint, ParameterTable, as_params, derive, less_equal,  # noqa: F401
+                     parse_quantity)
+from .motor import (MOTOR_PARAMETERS, MotorLaw, add_induction_motor, breakdown_slip,  # noqa: F401
+                    induction_motor)
+from .loading import build_options, model_module  # noqa: F401
+from .contract import UnusedParameterWarning, unused_parameters, used_parameters  # noqa: F401

@@ -11,26 +11,107 @@ reads
 
 smooth at s = 0 and valid for s < 0 (generator side).  The stable motor branch
 is 0 < s < s_b with the breakdown slip s_b = R_2 / sqrt(R_1^2 + (X_1+X_2)^2).
+
+For a model of your own, :data:`MOTOR_PARAMETERS` is the motor's parameter
+table (the paper's Table 1 values) to extend a model's table with, and
+:func:`induction_motor` (or :func:`add_induction_motor`) the torque law on a
+model's parameter symbols; ``names=`` maps the law's seven parameters to
+other names of the model (or to fixed numbers).
+
+Examples
+--------
+A rotor driving a load through a shaft:
+
+>>> from mgtool.model import ModelBuilder
+>>> from mgtool.params import Parameter, derive
+>>> table = derive(MOTOR_PARAMETERS, extend=[
+...     Parameter("J_m", "kg m^2", 0.0214, lower=0.0, lower_open=True),
+...     Parameter("T_l", "N m", 10.0)])
+>>> b = ModelBuilder("motor_and_load", table)
+>>> _ = b.body("motor", b.p["J_m"]); _ = b.body("load", 1e-3)
+>>> _ = b.shaft("shaft", "motor", "load", 1e5, 10.0)
+>>> _ = add_induction_motor(b, "motor")
+>>> _ = b.torque("load", "load", lambda omega: -b.p["T_l"])
+>>> model = b.build()
+>>> w = operating_speed(model, {"T_l": 10.0})   # rad/s; the motor carries 10 N m there
+>>> round(float(induction_torque(w, *(s.default for s in MOTOR_PARAMETERS))), 9)
+10.0
+>>> MOTOR_PARAMETERS.spec("omega_s").default * (1 - 0.08576) < w < 157.08
+True
+
+References
+----------
+Eq. (4) of the seed paper; Table 1 for the default values.
 """
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from typing import Callable, Mapping
 
 import casadi as ca
 from scipy.optimize import brentq
 
-from .errors import OperatingPointError
+from .errors import ModelError, OperatingPointError
+from .params import Parameter, ParameterTable, as_params
+
+__all__ = ["MOTOR_PARAMETERS", "MotorLaw", "induction_motor", "add_induction_motor",
+           "induction_torque", "breakdown_slip", "operating_speed", "motor_law"]
+
+_POS = dict(lower=0.0, lower_open=True)
+#: The parameters of Eq. (4) with the values of Table 1 of the seed paper.
+MOTOR_PARAMETERS = ParameterTable((
+    Parameter("m_1", "1", 3.0, lower=1.0, integer=True, description="motor phase number"),
+    Parameter("omega_s", "rad/s", 157.08, **_POS, description="synchronous speed"),
+    Parameter("U_phase", "V", 220.0, **_POS, description="phase voltage"),
+    Parameter("R_1", "ohm", 0.76942, lower=0.0, description="stator resistance"),
+    Parameter("R_2", "ohm", 0.39568, **_POS, description="rotor resistance (stator side)"),
+    Parameter("X_1", "ohm", 2.2745, lower=0.0, description="stator leakage reactance"),
+    Parameter("X_2", "ohm", 2.2745, lower=0.0, description="rotor leakage reactance (stator side)"),
+))
 
 
 def induction_torque(omega, m_1, omega_s, U, R_1, R_2, X_1, X_2):
-    """Electromagnetic torque (N m) at rotor speed ``omega`` (rad/s), Eq. (4)."""
+    """Electromagnetic torque (N m) at rotor speed ``omega`` (rad/s), Eq. (4).
+
+    Parameters
+    ----------
+    omega : float or casadi.SX
+        Rotor speed (rad/s).
+    m_1 : float
+        Phase number.
+    omega_s : float
+        Synchronous speed (rad/s).
+    U : float
+        Phase voltage (V).
+    R_1, R_2 : float
+        Stator and (stator-side) rotor resistance (ohm).
+    X_1, X_2 : float
+        Stator and rotor leakage reactance (ohm).
+
+    Examples
+    --------
+    At the paper's mesh frequency 620.3 Hz (25 teeth) the motor torque is
+    16.947 N m (docs/model.md):
+
+    >>> w = 2 * math.pi * 620.3 / 25
+    >>> round(induction_torque(w, 3, 157.08, 220.0, 0.76942, 0.39568, 2.2745, 2.2745), 3)
+    16.947
+    """
     s = (omega_s - omega) / omega_s
     X = X_1 + X_2
     return m_1 / omega_s * U**2 * R_2 * s / ((R_1 * s + R_2) ** 2 + X**2 * s**2)
 
 
 def breakdown_slip(R_1, R_2, X_1, X_2):
-    """Slip of the maximum torque (the end of the stable branch)."""
+    """Slip of the maximum torque (the end of the stable branch), ``R_2 /
+    sqrt(R_1^2 + (X_1 + X_2)^2)``.
+
+    Examples
+    --------
+    >>> round(breakdown_slip(0.76942, 0.39568, 2.2745, 2.2745), 5)
+    0.08576
+    """
     return R_2 / math.sqrt(R_1**2 + (X_1 + X_2) ** 2)
 
 
@@ -40,7 +121,25 @@ def operating_speed(model, p) -> float:
     For a kinematic (speed-prescribed) body it is that speed.  Otherwise the
     speed-reflected torque sum ``R(w) = sum_k g_k T_k(g_k w)`` is solved for a
     root inside the stable speed ranges declared by the torque laws.
+
+    Parameters
+    ----------
+    model : HybridModel
+    p : ParameterSet or mapping
+        Parameters of ``model`` (:func:`~mgtool.params.as_params`).
+
+    Returns
+    -------
+    float
+        ``w_ref`` (rad/s).
+
+    Raises
+    ------
+    OperatingPointError
+        No stable operating point; names the load parameters and their
+        admissible ranges where they enter linearly.
     """
+    p = as_params(model, p)
     b = model.builder
     pv = ca.DM(p.vector())
     if b.reference_speed is not None:
@@ -107,18 +206,106 @@ def _load_ranges(model, w, R, lo, hi, p) -> str:
     return ("; " + "; ".join(parts)) if parts else ""
 
 
-def motor_law(P):
-    """Torque law, stable range and outputs for a model's parameter symbols ``P``."""
-    args = (P["m_1"], P["omega_s"], P["U_phase"], P["R_1"], P["R_2"], P["X_1"], P["X_2"])
+@dataclass(frozen=True)
+class MotorLaw:
+    """A drive torque law for :meth:`ModelBuilder.torque`.
+
+    Unpacks as ``torque, stable_speed, outputs``.
+
+    Attributes
+    ----------
+    torque : callable
+        ``torque(omega) -> SX``, N m at body speed ``omega`` (rad/s).
+    stable_speed : callable
+        ``stable_speed() -> (lo, hi)``, the stable motor branch (rad/s):
+        from the breakdown speed to the synchronous speed.
+    outputs : callable
+        ``outputs(omega) -> {name: SX}``; here the slip (1).
+    """
+
+    torque: Callable[[ca.SX], ca.SX]
+    stable_speed: Callable[[], tuple[ca.SX, ca.SX]]
+    outputs: Callable[[ca.SX], dict[str, ca.SX]]
+
+    def __iter__(self):
+        return iter((self.torque, self.stable_speed, self.outputs))
+
+
+def induction_motor(P: Mapping[str, ca.SX], names: Mapping[str, str | float] | None = None,
+                    slip_output: str = "slip") -> MotorLaw:
+    """The induction motor of Eq. (4) on a model's parameter symbols.
+
+    Parameters
+    ----------
+    P : mapping
+        ``name -> symbol``, the ``p`` of a :class:`~mgtool.model.ModelBuilder`.
+    names : mapping, optional
+        For each of the law's parameters (the names of
+        :data:`MOTOR_PARAMETERS`: ``m_1, omega_s, U_phase, R_1, R_2, X_1,
+        X_2``) the model's parameter name, or a number (SI) to fix it.
+        Default: the same names.
+    slip_output : str
+        Name of the slip output.
+
+    Returns
+    -------
+    MotorLaw
+
+    Raises
+    ------
+    ModelError
+        A law parameter that is neither in ``P`` nor mapped by ``names``,
+        or a ``names`` key that is not a law parameter.
+    """
+    names = dict(names or {})
+    law = MOTOR_PARAMETERS.names
+    bad = [k for k in names if k not in law]
+    if bad:
+        raise ModelError(f"induction_motor: names= maps {', '.join(bad)}, not parameters of the "
+                         f"motor law ({', '.join(law)})")
+    sym = {}
+    missing = []
+    for n in law:
+        target = names.get(n, n)
+        if isinstance(target, str):
+            if target in P:
+                sym[n] = P[target]
+            else:
+                missing.append(n if target == n else f"{n} (as {target!r})")
+        else:
+            sym[n] = ca.SX(float(target))
+    if missing:
+        raise ModelError(
+            f"induction_motor: the model has no parameter for {', '.join(missing)}; extend its table "
+            f"with MOTOR_PARAMETERS (derive(table, extend=MOTOR_PARAMETERS)) or map them with "
+            f"names={{law name: model name or value}}")
+    args = tuple(sym[n] for n in law)
+    omega_s = sym["omega_s"]
 
     def torque(omega):
         return induction_torque(omega, *args)
 
     def stable():
-        s_b = P["R_2"] / ca.sqrt(P["R_1"] ** 2 + (P["X_1"] + P["X_2"]) ** 2)
-        return P["omega_s"] * (1 - s_b), P["omega_s"]
+        s_b = sym["R_2"] / ca.sqrt(sym["R_1"] ** 2 + (sym["X_1"] + sym["X_2"]) ** 2)
+        return omega_s * (1 - s_b), omega_s
 
     def outputs(omega):
-        return {"slip": (P["omega_s"] - omega) / P["omega_s"]}
+        return {slip_output: (omega_s - omega) / omega_s}
 
-    return torque, stable, outputs
+    return MotorLaw(torque, stable, outputs)
+
+
+def add_induction_motor(builder, body: str, name: str = "motor",
+                        names: Mapping[str, str | float] | None = None) -> str:
+    """Add the motor of :func:`induction_motor` as torque law ``name`` on ``body``.
+
+    Returns the name of the torque law (its torque is the output
+    ``{name}_torque``, N m; the slip the output ``slip``)."""
+    law = induction_motor(builder.p, names)
+    return builder.torque(name, body, law.torque, law.stable_speed, law.outputs)
+
+
+def motor_law(P):
+    """``(torque, stable_speed, outputs)`` of :func:`induction_motor` with
+    the default names (kept for model files written before it)."""
+    return tuple(induction_motor(P))
