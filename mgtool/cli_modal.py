@@ -1,7 +1,9 @@
 """Sub-commands ``mgtool modal`` and ``mgtool spectrum``.
 
 ``mgtool modal`` linearises the model at the operating point with the mesh
-stiffness frozen (``--stiffness single|mean|paper_mean|double|VALUE``) and
+stiffness frozen (``--stiffness single|mean|paper_mean|double|VALUE``, or
+one level per mesh: ``--stiffness mesh1=single,mesh2=double``; every
+combination of some levels: ``--stiffness-grid single,double``) and
 reports the modes; with ``--target-frequency`` it solves for the value of
 ``--param`` (default ``J_l``) at which mode ``--mode`` (default 2, the rigid
 body being mode 1) has that frequency, for each stiffness level.
@@ -23,6 +25,7 @@ MODAL_UNITS = {
     "modes.shape": "rad / sqrt(kg m^2) (mass-normalised, co-rotating angles of the free bodies)",
     "modes.eigenvalues": "1/s, [real, imaginary] of the state-matrix eigenvalues of the mode",
     "stiffness": "N/m (constant mesh stiffness, per mesh)",
+    "stiffness_by_mesh": "N/m", "stiffness_levels": "N/m (first mesh)", "stiffness_levels_by_mesh": "N/m",
     "matrices.M": "kg m^2", "matrices.C": "N m s/rad", "matrices.K": "N m/rad",
     "operating_point.w_ref": "rad/s",
     "inversion.*.value": "unit of the parameter (param_units)",
@@ -40,8 +43,10 @@ SPECTRUM_UNITS = {
 }
 
 
-def _label(spec):
-    from .modal import parse_stiffness
+def _label(model, spec):
+    from .modal import parse_stiffness, stiffness_label
+    if isinstance(spec, str) and "=" in spec:
+        return stiffness_label(model, spec)
     s = parse_stiffness(spec)
     return s if isinstance(s, str) else "value"
 
@@ -51,6 +56,7 @@ def _modal_dict(model, p, res):
     return {
         "operating_point": {"w_ref": lin.w_ref},
         "stiffness": list(lin.stiffness),
+        "stiffness_by_mesh": {m.name: k for m, k in zip(model.meshes, lin.stiffness)},
         "bodies": list(lin.bodies),
         "modes": [md.as_dict(lin.bodies) for md in res.modes],
         "matrices": {"M": lin.M, "C": lin.C, "K": lin.K},
@@ -58,31 +64,56 @@ def _modal_dict(model, p, res):
     }
 
 
+def _print_modes(model, spec, res):
+    ks = ", ".join(f"{m.name} {k:.6g}" for m, k in zip(model.meshes, res.linearisation.stiffness))
+    print(f"model {model.name}: mesh stiffness {spec}" + (f": {ks} N/m" if ks else ""))
+    for md in res.modes:
+        z = "-" if math.isnan(md.damping_ratio) else f"{md.damping_ratio:.4g}"
+        kind = "  (rigid body)" if md.rigid else ""
+        print(f"  mode {md.number}: f = {md.frequency:.6g} Hz, damped {md.damped_frequency:.6g} Hz, "
+              f"zeta = {z}{kind}")
+
+
 def cmd_modal(args):
     from . import __version__
     from .cli import _setup
-    from .modal import (STIFFNESS_KEYWORDS, invert_parameter, modal_analysis, parse_stiffness,
-                        plot_mode_shapes, stiffness_levels)
+    from .modal import (STIFFNESS_KEYWORDS, invert_parameter, modal_analysis, per_mesh_stiffness,
+                        plot_mode_shapes, stiffness_combinations, stiffness_label, stiffness_levels)
     from .report import write_json
     model, p, _ = _setup(args)
     data = {"mgtool_version": __version__, "model": model.name, "units": MODAL_UNITS,
             "params": dict(p), "param_units": {k: p.specs[k].unit for k in p}}
+    model.check_params(p)
+    if args.stiffness is not None:
+        per_mesh_stiffness(model, args.stiffness)  # bad names or levels: exit 2 before any work
     if model.meshes:
         data["stiffness_levels"] = stiffness_levels(model, p)
-    if args.target_frequency is None:
+        data["stiffness_levels_by_mesh"] = {m.name: stiffness_levels(model, p, j)
+                                            for j, m in enumerate(model.meshes)}
+    if args.stiffness_grid is not None:
+        if args.target_frequency is not None:
+            raise ParameterError("--stiffness-grid and --target-frequency cannot be combined; "
+                                 "give --stiffness NAME=LEVEL,... with --target-frequency")
+        levels = [v.strip() for v in args.stiffness_grid.split(",") if v.strip()]
+        if not levels:
+            raise ParameterError(f"--stiffness-grid {args.stiffness_grid!r}: give levels such as single,double")
+        combos = stiffness_combinations(model, levels)
+        table = []
+        for combo in combos:
+            res = modal_analysis(model, p, combo)
+            _print_modes(model, combo, res)
+            table.append({"stiffness_spec": combo, **_modal_dict(model, p, res)})
+        data["stiffness_grid"] = levels
+        data["combinations"] = table
+    elif args.target_frequency is None:
         spec = "mean" if args.stiffness is None else args.stiffness
-        res = modal_analysis(model, p, parse_stiffness(spec))
-        data["stiffness_spec"] = spec
+        res = modal_analysis(model, p, spec)
+        label = stiffness_label(model, spec) if model.meshes else str(spec)
+        data["stiffness_spec"] = label
         data.update(_modal_dict(model, p, res))
-        ks = ", ".join(f"{k:.6g}" for k in res.linearisation.stiffness)
-        print(f"model {model.name}: mesh stiffness {spec} = {ks} N/m")
-        for md in res.modes:
-            z = "-" if math.isnan(md.damping_ratio) else f"{md.damping_ratio:.4g}"
-            kind = "  (rigid body)" if md.rigid else ""
-            print(f"  mode {md.number}: f = {md.frequency:.6g} Hz, damped {md.damped_frequency:.6g} Hz, "
-                  f"zeta = {z}{kind}")
+        _print_modes(model, label, res)
         if args.plot:
-            plot_mode_shapes(res, args.plot, f"{model.name}: mode shapes, stiffness {spec}")
+            plot_mode_shapes(res, args.plot, f"{model.name}: mode shapes, stiffness {label}")
             print(f"plot written to {args.plot}")
     else:
         specs = STIFFNESS_KEYWORDS if args.stiffness is None else (args.stiffness,)
@@ -91,11 +122,10 @@ def cmd_modal(args):
         unit = p.unit(args.param)
         print(f"model {model.name}: {args.param} for mode {args.mode} at {args.target_frequency:g} Hz")
         for spec in specs:
-            r = invert_parameter(model, p, args.target_frequency, args.mode, args.param,
-                                 parse_stiffness(spec), bounds)
+            r = invert_parameter(model, p, args.target_frequency, args.mode, args.param, spec, bounds)
             q = p.replace(**{args.param: r.value})
-            freqs = modal_analysis(model, q, r.stiffness).frequencies
-            inv[_label(spec)] = {
+            freqs = modal_analysis(model, q, spec).frequencies
+            inv[_label(model, spec)] = {
                 "value": r.value, "roots": list(r.roots), "stiffness": r.stiffness,
                 "frequency": r.frequency, "frequencies": list(freqs), "bounds": list(r.bounds)}
             print(f"  {spec:>10s} (k = {r.stiffness:.6g} N/m): {args.param} = {r.value:.6g} {unit}; "
@@ -163,7 +193,12 @@ def add(sub, common):
     common(sp)
     sp.add_argument("--stiffness", default=None,
                     help="mesh stiffness: single, mean (exact average, the default), paper_mean, double, "
-                         "or a value in N/m; with --target-frequency default all four keywords")
+                         "or a value in N/m, for every mesh; or one per mesh as NAME=LEVEL,NAME=LEVEL "
+                         "(e.g. mesh1=single,mesh2=double; meshes not named take mean); "
+                         "with --target-frequency default all four keywords")
+    sp.add_argument("--stiffness-grid", default=None, metavar="LEVEL,LEVEL",
+                    help="modes for every combination of these levels over the meshes "
+                         "(e.g. single,double: 4 combinations for two meshes)")
     sp.add_argument("--plot", metavar="PATH.png", help="mode-shape plot")
     sp.add_argument("--target-frequency", type=float, metavar="HZ",
                     help="solve for --param such that mode --mode has this frequency")

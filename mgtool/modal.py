@@ -28,6 +28,10 @@ Stiffness levels of a mesh (all in N/m, from the mesh's phase law):
     double-pair stiffness (for Eq. 3: ``k_min (2 - eps) + k_max (eps - 1)``);
     the seed paper's Tables 3 and 4 are reproduced by this one (docs/modal.md).
 
+A train with several meshes takes one level (or value) for every mesh, or
+one per mesh, named as a combination: ``"mesh1=single,mesh2=double"``
+(:func:`per_mesh_stiffness`, :func:`stiffness_combinations`).
+
 Modes are numbered from 1 in ascending undamped frequency, rigid-body modes
 (0 Hz) included, as in the paper's tables (its 1st mode is the rigid-body
 rotation of the train).
@@ -101,8 +105,8 @@ def parse_stiffness(spec: str | float) -> str | float:
             v = float(s)
         except ValueError:
             raise ParameterError(
-                f"unknown mesh stiffness {spec!r}; use one of {', '.join(STIFFNESS_KEYWORDS)} "
-                f"or a positive value in N/m") from None
+                f"unknown mesh stiffness {spec!r}; use one of {', '.join(STIFFNESS_KEYWORDS)}, "
+                f"a positive value in N/m, or one per mesh as NAME=LEVEL,NAME=LEVEL") from None
     else:
         v = float(spec)
     if not (v > 0 and math.isfinite(v)):
@@ -111,15 +115,88 @@ def parse_stiffness(spec: str | float) -> str | float:
     return v
 
 
-def mesh_stiffness(model, p: ParameterSet, spec: str | float = "mean") -> list[float]:
-    """The constant stiffness (N/m) of every mesh for a keyword or value.
+def per_mesh_stiffness(model, spec) -> dict[str, str | float]:
+    """The stiffness level or value (N/m) of every mesh, by mesh name.
 
-    A keyword applies to each mesh's own law; a number to every mesh.
+    Parameters
+    ----------
+    model : HybridModel
+    spec : str, float, mapping or sequence
+        One keyword or value for every mesh (``"mean"``, ``2e8``); a
+        combination ``"mesh1=single,mesh2=double"`` (meshes not named take
+        ``mean``); a mapping ``{mesh name: level}``; or a sequence with one
+        level per mesh in model order.
+
+    Raises
+    ------
+    ParameterError
+        An unknown mesh name (the message lists the meshes), a mesh named
+        twice, a sequence of the wrong length, an unknown level.
     """
-    s = parse_stiffness(spec)
-    if isinstance(s, float):
-        return [s] * len(model.meshes)
-    return [stiffness_levels(model, p, j)[s] for j in range(len(model.meshes))]
+    names = [m.name for m in model.meshes]
+    if isinstance(spec, str) and "=" in spec:
+        items = []
+        for part in spec.split(","):
+            if "=" not in part:
+                raise ParameterError(f"mesh stiffness {spec!r}: {part.strip()!r} is not NAME=LEVEL")
+            k, v = part.split("=", 1)
+            items.append((k.strip(), v))
+    elif isinstance(spec, dict):
+        items = list(spec.items())
+    elif isinstance(spec, (list, tuple)):
+        if len(spec) != len(names):
+            raise ParameterError(f"mesh stiffness {list(spec)}: {len(spec)} level(s) for "
+                                 f"{len(names)} mesh(es) {', '.join(names)}")
+        items = list(zip(names, spec))
+    else:
+        s = parse_stiffness(spec)
+        return {n: s for n in names}
+    out = {n: "mean" for n in names}
+    seen = set()
+    for k, v in items:
+        if k not in names:
+            raise ParameterError(f"mesh stiffness {spec!r}: {k!r} is not a mesh of model "
+                                 f"{model.name!r}; meshes: {', '.join(names)}")
+        if k in seen:
+            raise ParameterError(f"mesh stiffness {spec!r}: mesh {k!r} given twice")
+        seen.add(k)
+        out[k] = parse_stiffness(v)
+    return out
+
+
+def stiffness_label(model, spec) -> str:
+    """Name of a stiffness choice: the keyword or value when every mesh has
+    the same, else the combination ``"mesh1=single,mesh2=double"``."""
+    per = per_mesh_stiffness(model, spec)
+    vals = list(per.values())
+    fmt = lambda v: v if isinstance(v, str) else f"{v:g}"  # noqa: E731
+    if len(set(map(str, vals))) <= 1 and len(vals) > 0:
+        return fmt(vals[0])
+    return ",".join(f"{n}={fmt(v)}" for n, v in per.items())
+
+
+def stiffness_combinations(model, levels: Sequence[str] = ("single", "double")) -> list[str]:
+    """Every combination of ``levels`` over the meshes, as combination names
+    (``"mesh1=single,mesh2=double"``, ...), first mesh varying slowest."""
+    import itertools
+    levels = [parse_stiffness(lv) for lv in levels]
+    names = [m.name for m in model.meshes]
+    fmt = lambda v: v if isinstance(v, str) else f"{v:g}"  # noqa: E731
+    return [",".join(f"{n}={fmt(v)}" for n, v in zip(names, combo))
+            for combo in itertools.product(levels, repeat=len(names))]
+
+
+def mesh_stiffness(model, p: ParameterSet, spec="mean") -> list[float]:
+    """The constant stiffness (N/m) of every mesh for a keyword, value or combination.
+
+    A keyword applies to each mesh's own law; a number to every mesh; a
+    combination, mapping or sequence (:func:`per_mesh_stiffness`) per mesh.
+    """
+    per = per_mesh_stiffness(model, spec)
+    out = []
+    for j, (name, s) in enumerate(per.items()):
+        out.append(s if isinstance(s, float) else stiffness_levels(model, p, j)[s])
+    return out
 
 
 # ------------------------------------------------------------------ linearisation
@@ -214,9 +291,10 @@ def linearise(model, p: ParameterSet, stiffness: str | float = "mean", t: float 
         Any model with at least one free body.
     p : ParameterSet
         Parameter values.
-    stiffness : str or float
+    stiffness : str, float, mapping or sequence
         ``single``, ``mean``, ``paper_mean``, ``double`` or a value in N/m,
-        applied to every mesh (see :func:`mesh_stiffness`).
+        applied to every mesh, or one per mesh, e.g.
+        ``"mesh1=single,mesh2=double"`` (see :func:`per_mesh_stiffness`).
     t : float
         Time (s) of the linearisation; with frozen stiffness the Jacobian
         does not depend on it.
@@ -238,6 +316,7 @@ def linearise(model, p: ParameterSet, stiffness: str | float = "mean", t: float 
     n = model.nx // 2
     if n == 0:
         raise ModelError(f"model {model.name!r} has no free bodies: nothing to linearise")
+    model.check_params(p)
     ks = mesh_stiffness(model, p, stiffness)
     w = operating_speed(model, p)
     x, d = _equilibrium(model, p, w, t, ks)
