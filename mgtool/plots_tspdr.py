@@ -95,3 +95,59 @@ def plot_orbit_grid(an, items, path):
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def plot_window_account(rows, path, paper: dict, ours: dict | None = None, param: str = "J_l",
+                        unit: str = "kg m^2"):
+    """The account of the critical values (:mod:`mgtool.window_account`):
+    per window, its length and the times of its points after the window
+    start, in half-periods of mode 2 at the window's stiffness, over the
+    parameter; the paper's critical values (dashed) and ours (dotted).
+
+    A margin vanishes where its point's curve crosses the window length:
+    single-pair window (L -> K): C, A = 1st, 2nd right turning point;
+    double-pair window (K -> L): D, B = 2nd, 3rd velocity maximum (reading
+    table2) or 1st, 2nd left turning point (reading mirror)."""
+    plt = _plt()
+    ok = [r for r in rows if not r["error"]]
+    q = np.array([r["value"] for r in ok])
+
+    def col(label, key, i=None):
+        out = []
+        for r in ok:
+            v = r.get(label, {}).get(key)
+            if i is not None:
+                v = v[i] if v is not None and len(v) > i else None
+            out.append(math.nan if v is None else v)
+        return np.array(out, float)
+    fig, axs = plt.subplots(1, 2, figsize=(12, 4.6), sharex=True)
+    panels = (("single", "single-pair window L -> K (mode 2 at k_min)", ("A", "C"),
+               [("turning_half_periods", 0, "1st right turning point (C)"),
+                ("turning_half_periods", 1, "2nd right turning point (A)")]),
+              ("double", "double-pair window K -> L (mode 2 at k_max)", ("B", "D"),
+               [("turning_half_periods", 0, "1st left turning point (D, mirror)"),
+                ("turning_half_periods", 1, "2nd left turning point (B, mirror)"),
+                ("maxima_half_periods", 1, "2nd velocity maximum (D, table2)"),
+                ("maxima_half_periods", 2, "3rd velocity maximum (B, table2)")]))
+    for ax, (label, title, names, curves) in zip(axs, panels):
+        ax.plot(q, col(label, "length_half_periods"), "k-", lw=1.8, label="window length")
+        for key, i, lab in curves:
+            ax.plot(q, col(label, key, i), ".-", lw=0.9, ms=3, label=lab)
+        for n, c in zip(names, ("C3", "C4")):
+            if paper.get(n):
+                ax.axvline(paper[n], color=c, ls="--", lw=0.9)
+                ax.annotate(f"paper {n}", (paper[n], 0.02), xycoords=("data", "axes fraction"),
+                            rotation=90, fontsize=7, color=c)
+            v = (ours or {}).get(n)
+            if v is not None and math.isfinite(v):
+                ax.axvline(v, color=c, ls=":", lw=0.9)
+                ax.annotate(f"ours {n}", (v, 0.55), xycoords=("data", "axes fraction"),
+                            rotation=90, fontsize=7, color=c)
+        ax.set_xscale("log")
+        ax.set_title(title, fontsize=9)
+        ax.set_xlabel(f"{param} [{unit}]")
+        ax.set_ylabel("time after the window start [half-periods]")
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -173,17 +173,14 @@ def plot_sweep(pts, pred, path: Path) -> None:
     plt.close(fig)
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default="out", help="output folder (default out/)")
-    ap.add_argument("--quick", action="store_true", help="4 sweep points, no refinement (for the tests)")
-    args = ap.parse_args(argv)
-    t0 = time.perf_counter()
-    out = Path(args.out)
+def compute(quick: bool, out: Path) -> dict:
+    """Predictions, sweep, peaks and the Figs. 17/18 cases; writes
+    ``resonance_sweep.csv``, ``resonance_sweep.png``, ``fig17.png``, ``fig18.png``
+    into ``out``.  Returns ``sw, pred, pts, peaks, top, c17, c18``."""
     out.mkdir(parents=True, exist_ok=True)
-    sw = Sweeper(1 if args.quick else 3)
-    pred = predictions(sw, args.quick)
-    if args.quick:
+    sw = Sweeper(1 if quick else 3)
+    pred = predictions(sw, quick)
+    if quick:
         pts = sweep(sw, 6e-3, 1.3e-2, 4, 0)
     else:
         pts = sweep(sw, 3e-3, 0.5, 44, 2)
@@ -196,12 +193,10 @@ def main(argv=None) -> int:
             w.writerow([f"{r['J_l']:.6g}", f"{r['fluctuation']:.4f}", f"{r['min']:.4f}", f"{r['max']:.4f}",
                         r["separation"], r["periodic"], r["k_periodic"]])
     plot_sweep(pts, pred, out / "resonance_sweep.png")
-    t3 = PAPER_J["2f_m (Table 3)"]
-    t4 = PAPER_J["f_m (Table 4)"]
     p3, p4 = pred["2f_m (Table 3)"], pred["f_m (Table 4)"]
     near3 = max((r for r in pts if r["J_l"] < 0.02), key=lambda r: r["fluctuation"])
     near4 = max((r for r in pts if r["J_l"] >= 0.02), key=lambda r: r["fluctuation"], default=near3)
-    if args.quick:
+    if quick:
         c17 = [("sweep max < 0.02", near3["J_l"])]
         c18 = [("paper trial", PAPER_TRIAL)]
     else:
@@ -211,6 +206,21 @@ def main(argv=None) -> int:
                ("paper trial", PAPER_TRIAL), ("sweep max >= 0.02", near4["J_l"])]
     plot_cases(sw, c17, out / "fig17.png", "Fig. 17: J_l with 2nd natural frequency 1240.6 Hz = 2 f_m")
     plot_cases(sw, c18, out / "fig18.png", "Fig. 18: J_l with 2nd natural frequency 620.3 Hz = f_m")
+    return {"sw": sw, "pred": pred, "pts": pts, "peaks": peaks, "top": top, "c17": c17, "c18": c18}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="out", help="output folder (default out/)")
+    ap.add_argument("--quick", action="store_true", help="4 sweep points, no refinement (for the tests)")
+    args = ap.parse_args(argv)
+    t0 = time.perf_counter()
+    out = Path(args.out)
+    r = compute(args.quick, out)
+    sw, pred, pts, peaks, top, c17, c18 = (r[k] for k in ("sw", "pred", "pts", "peaks", "top", "c17", "c18"))
+    p3, p4 = pred["2f_m (Table 3)"], pred["f_m (Table 4)"]
+    t3 = PAPER_J["2f_m (Table 3)"]
+    t4 = PAPER_J["f_m (Table 4)"]
     cases = [("Fig. 17", lab, J) for lab, J in c17] + [("Fig. 18", lab, J) for lab, J in c18]
 
     def rel(J, ref):

@@ -18,6 +18,21 @@ from mgtool.plots_tspdr import plot_orbit_grid
 from mgtool.tspdr import evaluate
 
 
+#: the J_l of the Figs. 12-16 (kg m^2), one per interval of the paper's critical values
+VALUES = (5e-5, 3e-4, 1.443e-3, 7.499e-3, 3.589e-2)
+
+
+def orbits(an, values=VALUES):
+    """``[(label, steady state, (right, left) self-intersections)]`` at each J_l."""
+    items = []
+    for J in values:
+        p = an.model.default_params().replace(J_l=J)
+        ss = an.steady(p)
+        ev = evaluate(an, p, ss=ss)
+        items.append((f"J_l = {J:.4g} kg m^2", ss, ev.intersections))
+    return items
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out")
@@ -25,15 +40,10 @@ def main(argv=None):
     args = ap.parse_args(argv)
     out = Path(args.out); out.mkdir(parents=True, exist_ok=True)
     an = MarginAnalysis(load_model("paper_4dof"))
-    values = (5e-5, 3e-4, 1.443e-3, 7.499e-3, 3.589e-2)
-    if args.quick:
-        values = values[:2]
-    items = []
-    for J in values:
-        p = an.model.default_params().replace(J_l=J)
-        ev = evaluate(an, p)
-        items.append((f"J_l = {J:.4g} kg m^2", an.steady(p), ev.intersections))
-        print(f"J_l = {J:.4g} kg m^2: self-intersections right {ev.intersections[0]}, left {ev.intersections[1]}")
+    values = VALUES[:2] if args.quick else VALUES
+    items = orbits(an, values)
+    for label, _, (right, left) in items:
+        print(f"{label}: self-intersections right {right}, left {left}")
     plot_orbit_grid(an, items, out / "phase_orbits.png")
     return 0
 

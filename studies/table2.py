@@ -69,6 +69,54 @@ def write_table(path_stem, header, rows):
     Path(f"{path_stem}.md").write_text("\n".join(lines) + "\n")
 
 
+#: the J_l of the Fig. 6 panels a-j (kg m^2): the paper's values around and
+#: between its critical values (the panels are not labelled with J_l)
+FIG6_VALUES = (5e-5, 3e-4, 6.605e-4, 1.443e-3, 2.653e-3, 2.738e-3, 3.622e-3, 7.499e-3, 1.52e-2, 3.589e-2)
+#: the rows where the default reading's margins match (points well inside their windows)
+MATCHED_ROWS = (3e-4, 5e-4, 1.443e-3, 2.214e-3)
+
+
+def search(quick=False, workers=None, config=TSPDR(), build_options=None):
+    """The critical-value search of Table 2 (quick: A, B on a coarse search)."""
+    if quick:
+        return critical_values(lo=3e-4, hi=4e-3, names=("A", "B"), scan_points=4, xtol=3e-2,
+                               eta_R=False, workers=workers, config=config, build_options=build_options)
+    return critical_values(workers=workers, config=config, build_options=build_options)
+
+
+def margins_at_rows(an, rows):
+    """Margins at the given Table 2 rows: ``(table rows, {J: (Margins, SteadyState)})``;
+    each table row is ``[J, ours_A, paper_A, rel_A, ..., eta_R used for]``."""
+    mrows, solved = [], {}
+    for J in rows:
+        ref = PAPER_TABLE2[J]
+        p = an.model.default_params().replace(J_l=J)
+        mg, ss = an.margins(p)
+        solved[J] = (mg, ss)
+        row = [J]
+        for k, r in zip("ABCD", ref):
+            ours = mg.eta[k]
+            row += [ours, r, rel(ours, r) if r else None]
+        row.append(",".join(k for k in "ABCD" if mg.uses_eta_R[k]))
+        mrows.append(row)
+    return mrows, solved
+
+
+def fig6_items(an, values=FIG6_VALUES):
+    """``[(label, steady state, (right, left) counts)]`` for the Fig. 6 grid."""
+    items = []
+    for J in values:
+        p = an.model.default_params().replace(J_l=J)
+        ss = an.steady(p)
+        ev = evaluate(an, p, ss=ss)
+        items.append((f"J_l = {J:.4g} kg m^2", ss, ev.intersections))
+    return items
+
+
+MARGIN_HEADER = ["J_l [kg m^2]"] + [h for k in "ABCD" for h in (f"eta_{k}", f"paper eta_{k}", f"rel. diff {k}")] \
+    + ["eta_R (Eq. 10, rad/s) used for"]
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/table2")
@@ -79,11 +127,7 @@ def main(argv=None):
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     config = TSPDR()
-    if args.quick:
-        res = critical_values(lo=3e-4, hi=4e-3, names=("A", "B"), scan_points=4, xtol=3e-2,
-                              eta_R=False, workers=args.workers)
-    else:
-        res = critical_values(workers=args.workers)
+    res = search(args.quick, args.workers, config)
     rows = []
     for k, cv in res.values.items():
         paper = PAPER_CRITICAL.get(k[0])
@@ -102,25 +146,11 @@ def main(argv=None):
     # margins at the paper's rows
     model = load_model("paper_4dof")
     an = MarginAnalysis(model, config=config)
-    table_rows = list(PAPER_TABLE2.items())
+    table_rows = list(PAPER_TABLE2)
     if args.quick:
         table_rows = table_rows[1:3]
-    mrows, solved = [], {}
-    for J, ref in table_rows:
-        p = model.default_params().replace(J_l=J)
-        mg, ss = an.margins(p)
-        solved[J] = (mg, ss)
-        row = [J]
-        for k, r in zip("ABCD", ref):
-            ours = mg.eta[k]
-            row += [ours, r, rel(ours, r) if r else None]
-        row.append(",".join(k for k in "ABCD" if mg.uses_eta_R[k]))
-        mrows.append(row)
-    hdr = ["J_l [kg m^2]"]
-    for k in "ABCD":
-        hdr += [f"eta_{k}", f"paper eta_{k}", f"rel. diff {k}"]
-    hdr.append("eta_R (Eq. 10, rad/s) used for")
-    write_table(out / "margins", hdr, mrows)
+    mrows, solved = margins_at_rows(an, table_rows)
+    write_table(out / "margins", MARGIN_HEADER, mrows)
     # figures
     plot_margins(res, out / "fig11_margins.png")
     J7 = 3e-4
@@ -130,12 +160,7 @@ def main(argv=None):
         J8 = 1.351e-2
         mg, ss = solved[J8]
         plot_orbit_points(an, mg, ss, out / "fig8_orbit.png", f"J_l = {J8:g} kg m^2")
-        items = []
-        for J in (5e-5, 3e-4, 6.605e-4, 1.443e-3, 2.653e-3, 2.738e-3, 3.622e-3, 7.499e-3, 1.52e-2, 3.589e-2):
-            p = model.default_params().replace(J_l=J)
-            ev = evaluate(an, p)
-            items.append((f"J_l = {J:.4g} kg m^2", an.steady(p), ev.intersections))
-        plot_orbit_grid(an, items, out / "fig6_orbits.png")
+        plot_orbit_grid(an, fig6_items(an), out / "fig6_orbits.png")
     write_json({"model": "paper_4dof", "units": {"critical": "kg m^2", "wall_time": "s"},
                 "paper_critical": PAPER_CRITICAL, **res.as_dict()}, out / "critical.json")
     print(Path(out / "critical_values.md").read_text())

@@ -9,7 +9,11 @@ repeated and the four critical values are written beside the paper's:
   literal "velocity zeros", the mirror of A and C);
 * the load torque T_l (the paper gives none; default derived from
   f_m = 620.3 Hz), +-20 %;
-* the backlash b (matters only where the teeth separate).
+* the backlash b (matters only where the teeth separate);
+* the named readings of Sect. 3.2 not covered above (``mgtool.margins.READINGS``:
+  Eq. 3 as a step change, K at the ramp start with L at the ramp end, the
+  orbit's own energy); :func:`critical_by_reading` is what ``mgtool report
+  paper`` calls for its readings table.
 
 Usage: ``python studies/table2_sensitivity.py [--out DIR] [--quick]``.
 """
@@ -22,11 +26,27 @@ import time
 from pathlib import Path
 
 from mgtool.loading import load_model
-from mgtool.margins import MIRROR_READING, TSPDR
+from mgtool.margins import MIRROR_READING, READINGS, TSPDR
 from mgtool.tspdr import critical_values
 
 sys.path.insert(0, str(Path(__file__).parent))
 from table2 import PAPER_CRITICAL, rel, write_table  # noqa: E402
+
+
+QUICK_SEARCH = dict(lo=3e-4, hi=4e-3, names=("A", "B"), scan_points=4, xtol=3e-2, eta_R=False)
+
+
+def critical_by_reading(names=None, quick=False, workers=None) -> dict:
+    """The critical-value search for each named reading: ``{name: CriticalAnalysis}``.
+
+    ``quick``: A and B only, on J_l = 3e-4..4e-3 with a 4-point scan and a 3 %
+    search tolerance (:data:`QUICK_SEARCH`)."""
+    out = {}
+    for name in names or READINGS:
+        rd = READINGS[name]
+        kw = dict(QUICK_SEARCH) if quick else {}
+        out[name] = critical_values(config=rd.config, build_options=rd.build_options(), workers=workers, **kw)
+    return out
 
 
 def main(argv=None):
@@ -47,6 +67,9 @@ def main(argv=None):
         variants.append((f"T_l x {f:g} ({f * T_l:.4g} N m)", {"T_l": f * T_l}, {}, TSPDR()))
     variants.append(("backlash 1e-5 m", {"backlash": 1e-5}, {}, TSPDR()))
     variants.append(("backlash 5e-4 m", {"backlash": 5e-4}, {}, TSPDR()))
+    for name in ("step", "step_wide", "ramp_ends", "orbit_energy"):
+        rd = READINGS[name]
+        variants.append((f"reading {name}: {rd.summary}", {}, rd.build_options(), rd.config))
     if args.quick:
         variants = variants[:2]
     rows = []
