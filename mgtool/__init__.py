@@ -21,5 +21,5 @@ from .params import (Constraint, ParameterTable, as_params, derive, less_equal, 
                      parse_quantity)
 from .motor import (MOTOR_PARAMETERS, MotorLaw, add_induction_motor, breakdown_slip,  # noqa: F401
                     induction_motor)
-from .loading import build_options, model_module  # noqa: F401
+from .loading import build_options, mesh_partition, model_module  # noqa: F401
 from .contract import UnusedParameterWarning, unused_parameters, used_parameters  # noqa: F401
