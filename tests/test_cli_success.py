@@ -23,7 +23,7 @@ PNG = b"\x89PNG\r\n\x1a\n"
 
 
 def run(argv, path):
-    rc = main([*map(str, argv), "--no-progress"])
+    rc = main([str(a) for a in argv])
     assert rc == 0, (argv, rc)
     return json.loads(Path(path).read_text())
 
@@ -253,5 +253,5 @@ def test_sweep_sample_with_plot(tmp_path):
     # a 1-D grid with --plot of one quantity
     out2 = tmp_path / "g.nc"
     rc = main(["sweep", "--model", "gear_rattle_1dof", "--grid", "T_drag=2,8", "--out", str(out2),
-               "--workers", "1", "--plot", str(png), "--no-progress"])
+               "--workers", "1", "--plot", str(png)])
     assert rc == 0 and is_png(png)

@@ -1,0 +1,335 @@
+"""Mutation check of the TSPDR and sweep code: does a single-line bug fail a test?
+
+Copies the committed tree (``git archive HEAD``) to a temporary directory,
+and for each mutant rewrites one module *in the copy* and runs a fast test
+subset there (``PYTHONPATH=<copy>``; the copy's ``mgtool`` is imported, which
+is checked before the first mutant).  The working tree is never touched.
+
+Mutants:
+
+* the four named in issue 13 (text patches; the check fails if one no
+  longer applies, or survives):
+  lead time +20 us in the critical-value search, B and D at the next velocity
+  maximum, Eq. (10)'s R after P instead of after Q, the sweep grid transposed;
+* generated single-node mutations (AST) in the computing functions of
+  ``margins``, ``search``, ``tspdr``, ``reduce``, ``sweep``: arithmetic and
+  comparison operators, ``and``/``or``, numeric constants (``n -> n + 1``,
+  ``x -> 2 x``, ``0 -> 1``), constant indices (``[k] -> [k + 1]``), negation
+  dropped, the two first arguments of a call swapped.  Docstrings, strings
+  and error messages are not mutated.  ``--per-module N`` draws N of them per
+  module (deterministic sample, ``--seed``); ``--per-module 0`` runs all.
+
+A mutant is *killed* when the subset fails (or exceeds ``--timeout``, or the
+module no longer imports), *survived* when it passes.  The report (markdown,
+``--out``) lists every mutant with its outcome; the kill rate is the share of
+killed among the run mutants.
+
+Usage (from the repository root)::
+
+    python tools/mutation_check.py --per-module 30 --out mutation_report.md   # ~40-60 min on 2 cores
+    python tools/mutation_check.py --named-only                               # the four named, ~2 min
+"""
+from __future__ import annotations
+
+import argparse
+import ast
+import copy
+import os
+import random
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: per module: the functions whose bodies are mutated, the fast test subset
+TARGETS = {
+    "mgtool/margins.py": (
+        ("MarginAnalysis.margins", "MarginAnalysis._fit", "MarginAnalysis._point", "MarginAnalysis.orbit",
+         "MarginAnalysis._ramp_intervals", "MarginAnalysis._d_at", "MarginAnalysis.steady"),
+        ["tests/test_pinned.py::test_table2_margins_are_pinned", "tests/test_pinned.py::test_eta_R_applies_where_L_precedes_D",
+         "tests/test_margins.py"]),
+    "mgtool/search.py": (
+        ("find_zero", "_interpolate", "_x", "_q"),
+        ["tests/test_search.py", "tests/test_cli_success.py::test_critical_narrow_range_with_plot",
+         "tests/test_pinned.py::test_critical_values_are_pinned"]),
+    "mgtool/tspdr.py": (
+        ("evaluate", "motion_mode", "focus_split", "_eval_at", "_search_task", "critical_values",
+         "count_changes", "_regimes"),
+        ["tests/test_cli_success.py::test_critical_narrow_range_with_plot",
+         "tests/test_pinned.py::test_critical_values_are_pinned", "tests/test_margins.py"]),
+    "mgtool/reduce.py": (
+        ("cccoi_rm", "cap", "cpp", "partition_trajectories", "partitions", "_check_partition"),
+        ["tests/test_reduce.py", "tests/test_pinned.py::test_table2_margins_are_pinned"]),
+    "mgtool/sweep.py": (
+        ("Study.point_values", "Study.shape", "compute_point", "_margins", "assemble", "parse_axis",
+         "sample_points", "parse_range", "read_points", "_floats", "_var_table"),
+        ["tests/test_sweep_values.py", "tests/test_sweep.py", "-k", "not kill_midway and not dask",
+         "tests/test_cli_success.py"]),
+}
+
+#: the four mutations of issue 13: (module, original text, mutated text)
+NAMED = {
+    "lead time +20 us in the critical-value search": (
+        "mgtool/tspdr.py", "        return ev.lead[name]\n", "        return ev.lead[name] + 2e-5\n"),
+    "B and D at the next velocity maximum": (
+        "mgtool/margins.py", '"D": ("double", "max", 2), "B": ("double", "max", 3)}',
+        '"D": ("double", "max", 3), "B": ("double", "max", 4)}'),
+    "Eq. (10): R after P instead of after Q": (
+        "mgtool/margins.py", "Q is not None and e.t > Q.t), None)", "Q is not None and e.t > alt.t), None)"),
+    "sweep grid transposed": (
+        "mgtool/sweep.py", 'indexing="ij")', 'indexing="xy")'),
+}
+#: the subsets the named mutants run against (the CI tests that must catch them)
+NAMED_TESTS = {
+    "mgtool/tspdr.py": ["tests/test_pinned.py::test_critical_values_are_pinned"],
+    "mgtool/margins.py": ["tests/test_pinned.py::test_table2_margins_are_pinned"],
+    "mgtool/sweep.py": ["tests/test_sweep_values.py"],
+}
+
+
+def head_text(module: str) -> str:
+    """The committed text of ``module`` (what the copy holds)."""
+    return subprocess.run(["git", "show", f"HEAD:{module}"], cwd=ROOT, capture_output=True, text=True,
+                          check=True).stdout
+
+
+@dataclass
+class Mutant:
+    module: str
+    line: int
+    description: str
+    source: str  # the whole mutated module
+    named: bool = False
+
+
+# ------------------------------------------------------------------ generating mutants
+_SWAP_BIN = {ast.Add: ast.Sub, ast.Sub: ast.Add, ast.Mult: ast.Div, ast.Div: ast.Mult,
+             ast.FloorDiv: ast.Div, ast.Pow: ast.Mult, ast.Mod: ast.FloorDiv}
+_SWAP_CMP = {ast.Lt: ast.LtE, ast.LtE: ast.Lt, ast.Gt: ast.GtE, ast.GtE: ast.Gt, ast.Eq: ast.NotEq,
+             ast.NotEq: ast.Eq, ast.In: ast.NotIn, ast.NotIn: ast.In, ast.Is: ast.IsNot, ast.IsNot: ast.Is}
+
+
+def _functions(tree, wanted):
+    """The function nodes named ``f`` or ``Class.f`` in ``wanted``."""
+    out = []
+    for node in tree.body:
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and node.name in wanted:
+            out.append(node)
+        elif isinstance(node, ast.ClassDef):
+            for sub in node.body:
+                if isinstance(sub, (ast.FunctionDef, ast.AsyncFunctionDef)) and \
+                        f"{node.name}.{sub.name}" in wanted:
+                    out.append(sub)
+    return out
+
+
+def _skip_nodes(fn):
+    """Nodes inside docstrings, f-strings, raise statements (messages)."""
+    skip = set()
+    for node in ast.walk(fn):
+        if isinstance(node, (ast.JoinedStr, ast.Raise)):
+            skip.update(id(n) for n in ast.walk(node))
+    return skip
+
+
+def _edits(node):
+    """Possible single mutations of one node: (description, function mutating a deep copy)."""
+    out = []
+    if isinstance(node, ast.BinOp) and type(node.op) in _SWAP_BIN:
+        new = _SWAP_BIN[type(node.op)]
+        out.append((f"{type(node.op).__name__} -> {new.__name__}", lambda n, new=new: setattr(n, "op", new())))
+    elif isinstance(node, ast.Compare):
+        for i, op in enumerate(node.ops):
+            if type(op) in _SWAP_CMP:
+                new = _SWAP_CMP[type(op)]
+                out.append((f"{type(op).__name__} -> {new.__name__}",
+                            lambda n, i=i, new=new: n.ops.__setitem__(i, new())))
+    elif isinstance(node, ast.BoolOp):
+        new = ast.Or if isinstance(node.op, ast.And) else ast.And
+        out.append((f"{type(node.op).__name__} -> {new.__name__}", lambda n, new=new: setattr(n, "op", new())))
+    elif isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.Not)):
+        out.append((f"drop {type(node.op).__name__}", "unwrap"))
+    elif isinstance(node, ast.Constant) and type(node.value) in (int, float) and not isinstance(node.value, bool):
+        v = node.value
+        if isinstance(v, int):
+            nv = v + 1
+        else:
+            nv = 1.0 if v == 0 else 2 * v
+        out.append((f"constant {v!r} -> {nv!r}", lambda n, nv=nv: setattr(n, "value", nv)))
+    elif isinstance(node, ast.Call) and len(node.args) >= 2 and not any(isinstance(a, ast.Starred) for a in node.args[:2]):
+        if ast.dump(node.args[0]) != ast.dump(node.args[1]):
+            out.append(("swap the first two arguments",
+                        lambda n: n.args.__setitem__(slice(0, 2), [n.args[1], n.args[0]])))
+    return out
+
+
+class _Replace(ast.NodeTransformer):
+    def __init__(self, target, action):
+        self.target, self.action = target, action
+
+    def visit(self, node):
+        if node is self.target:
+            if self.action == "unwrap":
+                return node.operand
+            self.action(node)
+            return node
+        return super().visit(node)
+
+
+def generated_mutants(module: str, functions) -> list[Mutant]:
+    text = head_text(module)
+    tree = ast.parse(text)
+    out = []
+    for fn_index, fn in enumerate(_functions(tree, set(functions))):
+        skip = _skip_nodes(fn)
+        body = fn.body[1:] if (fn.body and isinstance(fn.body[0], ast.Expr)
+                               and isinstance(getattr(fn.body[0], "value", None), ast.Constant)) else fn.body
+        nodes = [n for stmt in body for n in ast.walk(stmt) if id(n) not in skip]
+        for k, node in enumerate(nodes):
+            for desc, action in _edits(node):
+                t2 = copy.deepcopy(tree)
+                fn2 = _functions(t2, {fn.name} | {f"{c.name}.{fn.name}" for c in t2.body
+                                                  if isinstance(c, ast.ClassDef)})
+                fn2 = [f for f in fn2 if f.lineno == fn.lineno][0]
+                body2 = fn2.body[1:] if body is not fn.body else fn2.body
+                skip2 = _skip_nodes(fn2)
+                nodes2 = [n for stmt in body2 for n in ast.walk(stmt) if id(n) not in skip2]
+                target = nodes2[k]
+                _Replace(target, action).visit(t2)
+                try:
+                    src = ast.unparse(ast.fix_missing_locations(t2))
+                except Exception:  # noqa: BLE001 - an edit that cannot be written is skipped
+                    continue
+                line = text.splitlines()[node.lineno - 1].strip()
+                out.append(Mutant(module, node.lineno, f"{fn.name}: {desc} in `{line[:70]}`", src))
+    return out
+
+
+def named_mutants() -> list[Mutant]:
+    out = []
+    for name, (module, old, new) in NAMED.items():
+        text = head_text(module)
+        if text.count(old) != 1:
+            raise SystemExit(f"named mutation {name!r}: the text {old!r} occurs {text.count(old)} times "
+                             f"in {module}; update tools/mutation_check.py")
+        line = text[: text.index(old)].count("\n") + 1
+        out.append(Mutant(module, line, name, text.replace(old, new), named=True))
+    return out
+
+
+# ------------------------------------------------------------------ running
+def make_copy() -> Path:
+    tmp = Path(tempfile.mkdtemp(prefix="mgtool-mutants-"))
+    arch = subprocess.run(["git", "archive", "--format=tar", "HEAD"], cwd=ROOT, capture_output=True, check=True)
+    subprocess.run(["tar", "-x", "-C", str(tmp)], input=arch.stdout, check=True)
+    (tmp / "mgtool" / "models").symlink_to(tmp / "models", target_is_directory=True)
+    env = _env(tmp)
+    where = subprocess.run([sys.executable, "-c", "import mgtool, mgtool.models.paper_4dof as m; "
+                            "print(mgtool.__file__); print(m.__file__)"],
+                           cwd=tmp, env=env, capture_output=True, text=True, check=True).stdout.split()
+    if not all(Path(w).resolve().is_relative_to(tmp.resolve()) for w in where):
+        raise SystemExit(f"the copy's mgtool is not the one imported: {where}")
+    print(f"copy of HEAD in {tmp}; imports {where[0]}", flush=True)
+    return tmp
+
+
+def _env(tmp):
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(tmp) + os.pathsep + env.get("PYTHONPATH", "")
+    env["PYTHONDONTWRITEBYTECODE"] = "1"
+    return env
+
+
+def run_tests(tmp: Path, tests, timeout: float) -> tuple[str, float, str]:
+    t0 = time.perf_counter()
+    cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "--no-header", *tests]
+    try:
+        r = subprocess.run(cmd, cwd=tmp, env=_env(tmp), capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return "killed (timeout)", time.perf_counter() - t0, ""
+    tail = (r.stdout.strip().splitlines() or [""])[-1]
+    if r.returncode == 0:
+        return "survived", time.perf_counter() - t0, tail
+    if r.returncode == 5:
+        return "error (no tests ran)", time.perf_counter() - t0, tail
+    first = next((ln for ln in r.stdout.splitlines() if ln.startswith(("FAILED", "ERROR"))), tail)
+    return "killed", time.perf_counter() - t0, first[:160]
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--per-module", type=int, default=30, help="generated mutants per module (0: all)")
+    ap.add_argument("--seed", type=int, default=13)
+    ap.add_argument("--modules", nargs="*", default=list(TARGETS))
+    ap.add_argument("--named-only", action="store_true")
+    ap.add_argument("--timeout", type=float, default=300.0, help="s per mutant")
+    ap.add_argument("--out", default="mutation_report.md")
+    ap.add_argument("--keep", action="store_true", help="keep the temporary copy")
+    args = ap.parse_args(argv)
+    mutants = named_mutants()
+    counts = {}
+    if not args.named_only:
+        rng = random.Random(args.seed)
+        for mod in args.modules:
+            allm = generated_mutants(mod, TARGETS[mod][0])
+            counts[mod] = len(allm)
+            pick = allm if args.per_module <= 0 or len(allm) <= args.per_module else \
+                sorted(rng.sample(allm, args.per_module), key=lambda m: m.line)
+            mutants += pick
+    tmp = make_copy()
+    base = run_tests(tmp, sorted({t for m in TARGETS.values() for t in m[1] if t.startswith("tests")}), 1800)
+    if base[0] != "survived":
+        raise SystemExit(f"the unmutated copy fails its test subsets: {base}")
+    print(f"unmutated subsets pass ({base[1]:.0f} s); {len(mutants)} mutants", flush=True)
+    rows, t_all = [], time.perf_counter()
+    try:
+        for i, m in enumerate(mutants):
+            path = tmp / m.module
+            orig = path.read_text()
+            path.write_text(m.source)
+            tests = NAMED_TESTS[m.module] if m.named else TARGETS[m.module][1]
+            try:
+                outcome, dt, detail = run_tests(tmp, tests, args.timeout)
+            finally:
+                path.write_text(orig)
+            rows.append((m, outcome, dt, detail))
+            print(f"[{i + 1}/{len(mutants)}] {outcome:17s} {dt:6.1f} s  {m.module}:{m.line} {m.description}",
+                  flush=True)
+    finally:
+        if not args.keep:
+            shutil.rmtree(tmp, ignore_errors=True)
+    write_report(rows, counts, args, time.perf_counter() - t_all)
+    named_ok = all(o.startswith("killed") for m, o, _, _ in rows if m.named)
+    return 0 if named_ok else 1
+
+
+def write_report(rows, counts, args, wall):
+    gen = [r for r in rows if not r[0].named]
+    killed = [r for r in gen if r[1].startswith("killed")]
+    lines = ["# Mutation check", "",
+             f"Committed tree (HEAD), {len(rows)} mutants, wall time {wall / 60:.1f} min; "
+             f"generated mutants per module: {args.per_module or 'all'} of "
+             + ", ".join(f"{Path(k).name} {v}" for k, v in counts.items()) + f" (seed {args.seed}).", ""]
+    if gen:
+        lines.append(f"**Kill rate (generated): {len(killed)}/{len(gen)} = {100 * len(killed) / len(gen):.1f} %**")
+        for mod in args.modules:
+            g = [r for r in gen if r[0].module == mod]
+            if g:
+                k = sum(r[1].startswith("killed") for r in g)
+                lines.append(f"* {mod}: {k}/{len(g)}")
+        lines.append("")
+    lines += ["| mutant | outcome | time (s) | first failing test |", "|---|---|---|---|"]
+    for m, o, dt, detail in rows:
+        desc = ("**named**: " if m.named else "") + m.description.replace("|", "\\|")
+        lines.append(f"| {m.module}:{m.line} {desc} | {o} | {dt:.0f} | {detail.replace('|', '/')} |")
+    Path(args.out).write_text("\n".join(lines) + "\n")
+    print("\n".join(lines[:12]))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
