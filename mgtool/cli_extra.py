@@ -4,3 +4,4 @@ from . import cli_tspdr  # noqa: F401
 from . import cli_sweep  # noqa: F401
 from . import cli_periodic  # noqa: F401
 from . import cli_continue  # noqa: F401
+from . import cli_report  # noqa: F401

@@ -36,15 +36,17 @@ from table2 import PAPER_CRITICAL, rel, write_table  # noqa: E402
 QUICK_SEARCH = dict(lo=3e-4, hi=4e-3, names=("A", "B"), scan_points=4, xtol=3e-2, eta_R=False)
 
 
-def critical_by_reading(names=None, quick=False, workers=None) -> dict:
+def critical_by_reading(readings=None, quick=False, workers=None, **search) -> dict:
     """The critical-value search for each named reading: ``{name: CriticalAnalysis}``.
 
     ``quick``: A and B only, on J_l = 3e-4..4e-3 with a 4-point scan and a 3 %
-    search tolerance (:data:`QUICK_SEARCH`)."""
+    search tolerance (:data:`QUICK_SEARCH`); ``search``: further keywords of
+    :func:`mgtool.tspdr.critical_values` (e.g. ``names``)."""
     out = {}
-    for name in names or READINGS:
+    for name in readings or READINGS:
         rd = READINGS[name]
         kw = dict(QUICK_SEARCH) if quick else {}
+        kw.update(search)
         out[name] = critical_values(config=rd.config, build_options=rd.build_options(), workers=workers, **kw)
     return out
 
