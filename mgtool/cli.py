@@ -8,12 +8,109 @@ Every number printed or written is SI; JSON files carry a ``units`` table.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import math
+import os
+import re
+import signal
 import sys
+import tempfile
+from pathlib import Path
 
-from .errors import MgtoolError, ModelError, OperatingPointError, ParameterError, SearchError
+from .errors import (Interrupted, MgtoolError, ModelError, OperatingPointError, ParameterError,
+                     SearchError, SolverError)
 from .params import parse_assignments
 
 BAD_INPUT = (ParameterError, ModelError, OperatingPointError, SearchError, ValueError)
+EXIT_INTERRUPTED = 130  # 128 + SIGINT, as a shell reports Ctrl-C
+
+#: names in solver messages -> the command-line option that sets them
+CLI_HINTS = {
+    "rtol/atol": "--rtol / --atol",
+    "angle_scale/rate_scale": "--solver angle_scale=VALUE / --solver rate_scale=VALUE",
+    "max_events_per_period": "--solver max_events_per_period=N",
+    "max_periods": "--max-periods N",
+}
+
+
+# ------------------------------------------------------------------ option types
+def _number(text, what="a number"):
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number; give {what}") from None
+
+
+def positive_float(text):
+    """A finite number > 0 (argparse type)."""
+    v = _number(text, "a finite number > 0")
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"{text} is not allowed; give a finite number > 0")
+    return v
+
+
+def nonnegative_float(text):
+    """A finite number >= 0 (argparse type)."""
+    v = _number(text, "a finite number >= 0")
+    if not (math.isfinite(v) and v >= 0):
+        raise argparse.ArgumentTypeError(f"{text} is not allowed; give a finite number >= 0")
+    return v
+
+
+def unit_interval(text):
+    """A number in [0, 1] (argparse type)."""
+    v = _number(text, "a number in [0, 1]")
+    if not 0.0 <= v <= 1.0:
+        raise argparse.ArgumentTypeError(f"{text} is outside the allowed range [0, 1]")
+    return v
+
+
+def int_at_least(lo: int):
+    """argparse type: a whole number >= ``lo``."""
+    def parse(text):
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a whole number; give an integer >= {lo}") \
+                from None
+        if v < lo:
+            raise argparse.ArgumentTypeError(f"{v} is not allowed; give a whole number >= {lo}")
+        return v
+    parse.__name__ = f"int>={lo}"
+    return parse
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with one-line errors: ``mgtool: error: <what> (mgtool CMD --help)``."""
+
+    def error(self, message):
+        self.exit(2, f"mgtool: error: {message} (see {self.prog} --help)\n")
+
+
+_NEGATIVE_VALUE = re.compile(r"^-(\d|\.\d|inf|nan)", re.IGNORECASE)
+
+
+def _join_negative_values(argv, parser):
+    """``--range -1e-3:3e-2`` -> ``--range=-1e-3:3e-2``: argparse takes a
+    value starting with '-' (other than a plain negative number) for an
+    option; values of single-argument options are joined to their option."""
+    single = set()
+    for p in [parser] + [sp for a in parser._actions if isinstance(a, argparse._SubParsersAction)
+                         for sp in a.choices.values()]:
+        for a in p._actions:
+            if a.option_strings and a.nargs is None and not isinstance(a, (argparse._StoreTrueAction,
+                                                                           argparse._StoreFalseAction)):
+                single.update(o for o in a.option_strings if o.startswith("--"))
+    out, i = [], 0
+    while i < len(argv):
+        tok = argv[i]
+        if tok in single and i + 1 < len(argv) and _NEGATIVE_VALUE.match(argv[i + 1]):
+            out.append(f"{tok}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(tok)
+        i += 1
+    return out
 
 
 def _common(sp):
@@ -22,39 +119,119 @@ def _common(sp):
     sp.add_argument("--params", metavar="FILE.toml", help="parameter file ([params] table, SI units)")
     sp.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                     help="override a parameter (SI units); repeatable")
-    sp.add_argument("--json", metavar="PATH", help="write results as JSON ('-' for stdout)")
-    sp.add_argument("--rtol", type=float, default=1e-10, help="integrator relative tolerance")
-    sp.add_argument("--atol", type=float, default=1e-10, help="integrator absolute tolerance (scaled states)")
+    sp.add_argument("--json", metavar="PATH",
+                    help="write results as strict JSON ('-': to stdout, human lines then go to stderr)")
+    sp.add_argument("--rtol", type=positive_float, default=1e-10, help="integrator relative tolerance")
+    sp.add_argument("--atol", type=positive_float, default=1e-10,
+                    help="integrator absolute tolerance (scaled states)")
     sp.add_argument("--method", choices=("cvodes", "idas"), default="cvodes", help="SUNDIALS integrator")
+    sp.add_argument("--solver", action="append", default=[], metavar="NAME=VALUE",
+                    help="further solver option (mgtool.simulate.SolverOptions: angle_scale, rate_scale, "
+                         "max_events_per_period, ...); repeatable")
+    sp.add_argument("--quiet", action="store_true", help="no human-readable lines (errors still on stderr)")
+    sp.add_argument("--no-progress", action="store_true",
+                    help="no progress bar on stderr (there is none when stderr is not a terminal)")
 
 
-def parse_pair(text: str, option: str = "--range") -> tuple[float, float]:
-    """``LO:HI`` of a command-line option as two floats (SI)."""
+def parse_pair(text: str, option: str = "--range", increasing: bool = True) -> tuple[float, float]:
+    """``LO:HI`` of a command-line option as two finite floats (SI)."""
     try:
         lo, hi = (float(v) for v in text.split(":"))
     except ValueError:
-        raise ParameterError(f"{option} expects LO:HI, got {text!r}") from None
+        raise ParameterError(f"{option} expects LO:HI (two numbers, SI), got {text!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise ParameterError(f"{option} {text}: both ends must be finite numbers")
+    if increasing and not lo < hi:
+        raise ParameterError(f"{option} {text}: the range is empty; give LO < HI")
+    if not increasing and lo == hi:
+        raise ParameterError(f"{option} {text}: the range is empty; give START != STOP")
     return lo, hi
+
+
+def solver_options(args):
+    """The :class:`~mgtool.simulate.SolverOptions` of the common options."""
+    import dataclasses
+    from .simulate import SolverOptions
+    fields = {f.name: f for f in dataclasses.fields(SolverOptions)}
+    extra = {}
+    for item in getattr(args, "solver", []) or []:
+        name, sep, value = item.partition("=")
+        name = name.strip()
+        if not sep or name not in fields or name in ("method", "rtol", "atol"):
+            allowed = ", ".join(n for n in fields if n not in ("method", "rtol", "atol"))
+            raise ParameterError(f"--solver {item!r}: expects NAME=VALUE with NAME one of {allowed} "
+                                 f"(method, rtol, atol have their own options)")
+        kind = type(fields[name].default)
+        try:
+            v = kind(value)
+        except ValueError:
+            raise ParameterError(f"--solver {name}={value!r}: expects a {kind.__name__}") from None
+        if kind is float and not math.isfinite(v):
+            raise ParameterError(f"--solver {name}={value}: must be finite")
+        if kind is int and v < 1:
+            raise ParameterError(f"--solver {name}={value}: must be >= 1")
+        extra[name] = v
+    try:
+        return SolverOptions(method=args.method, rtol=args.rtol, atol=args.atol, **extra)
+    except ValueError as e:
+        raise ParameterError(f"--solver: {e}") from None
+
+
+OUTPUT_OPTIONS = ("json", "plot", "save_params", "out")
+
+
+def check_output_path(path: str, option: str) -> None:
+    """Fail now, before any work, if ``path`` cannot be written."""
+    if option == "--json" and path == "-":
+        return
+    p = Path(path)
+    if p.is_dir():
+        raise ParameterError(f"{option} {path}: is a directory; give a file name")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.exists():
+        raise ParameterError(f"{option} {path}: the directory {parent} does not exist")
+    if not parent.is_dir():
+        raise ParameterError(f"{option} {path}: {parent} is not a directory")
+    try:  # a real probe: os.access says yes to root everywhere
+        with tempfile.NamedTemporaryFile(dir=parent, prefix=".mgtool-probe-"):
+            pass
+    except OSError as e:
+        raise ParameterError(f"{option} {path}: the directory {parent} is not writable "
+                             f"({e.strerror})") from None
+    if p.exists():
+        try:
+            with open(p, "ab"):
+                pass
+        except OSError as e:
+            raise ParameterError(f"{option} {path}: the file exists and cannot be written ({e.strerror})") \
+                from None
+
+
+def _check_outputs(args):
+    for name in OUTPUT_OPTIONS:
+        v = getattr(args, name, None)
+        if v:
+            check_output_path(v, "--" + name.replace("_", "-"))
 
 
 def _setup(args):
     from .loading import load_model
-    from .simulate import SolverOptions
     model = load_model(args.model)
     p = model.default_params()
     if args.params:
         p = p.load(args.params)
     if args.set:
         p = p.replace(**parse_assignments(args.set))
-    opts = SolverOptions(method=args.method, rtol=args.rtol, atol=args.atol)
-    return model, p, opts
+    return model, p, solver_options(args)
 
 
 def cmd_simulate(args):
+    from .progress import activity
     from .report import plot_steady, steady_dict, write_json
     from .simulate import steady_state
     model, p, opts = _setup(args)
-    ss = steady_state(model, p, opts, analyse_periods=args.cycles)
+    with activity("simulate: steady state", enabled=not args.no_progress):
+        ss = steady_state(model, p, opts, analyse_periods=args.cycles, max_periods=args.max_periods)
     data = steady_dict(model, ss)
     st = data["steady_state"]
     op = data["operating_point"]
@@ -73,16 +250,22 @@ def cmd_simulate(args):
         print(f"plot written to {args.plot}")
     if args.save_params:
         p.save(args.save_params)
-    return 0 if ss.periodic else 1
+    if not ss.periodic:
+        print(f"mgtool: failed: {ss.solution.message}{_hint_suffix(ss.solution.message)}", file=sys.stderr)
+        return 1
+    return 0
 
 
 def build_parser():
-    ap = argparse.ArgumentParser(prog="mgtool", description=__doc__.splitlines()[0])
+    ap = Parser(prog="mgtool", description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="command", required=True)
     sp = sub.add_parser("simulate", help="steady-state motion with every mode change located")
     _common(sp)
     sp.add_argument("--plot", metavar="PATH.png", help="phase orbit of the reduced twist and mesh force")
-    sp.add_argument("--cycles", type=int, default=3, help="mesh cycles analysed after the run-in (default 3)")
+    sp.add_argument("--cycles", type=int_at_least(1), default=3,
+                    help="mesh cycles analysed after the run-in (default 3)")
+    sp.add_argument("--max-periods", type=int_at_least(1), default=3000,
+                    help="mesh cycles of run-in at most before giving up (default 3000)")
     sp.add_argument("--save-params", metavar="FILE.toml", help="write the parameter set used")
     sp.set_defaults(func=cmd_simulate)
     for extra in _EXTRA_COMMANDS:
@@ -99,18 +282,136 @@ def register(fn):
     return fn
 
 
+def _hint_suffix(message: str) -> str:
+    """The command-line options for the settings a solver message names."""
+    opts = [cli for name, cli in CLI_HINTS.items() if name in message]
+    return f" (on the command line: {'; '.join(opts)})" if opts else ""
+
+
+def _on_sigterm(signum, frame):
+    raise Interrupted("terminated (SIGTERM)", signum)
+
+
+@contextlib.contextmanager
+def _streams_with_library_output_captured():
+    """Keep what libraries print (SUNDIALS through CasADi writes to
+    ``sys.stderr``; C code to file descriptors 1 and 2) out of the user's
+    streams: during the command ``sys.stderr`` and, where they are real,
+    file descriptors 1 and 2 go to a temporary file.  Yields ``(out, err,
+    captured)``: the user's standard output and error and a function
+    returning the captured text (mgtool puts it into its own message)."""
+    old_out, old_err = sys.stdout, sys.stderr
+    try:
+        fds_real = old_out.fileno() == 1 and old_err.fileno() == 2
+    except (AttributeError, OSError, ValueError):
+        fds_real = False
+    cap = tempfile.TemporaryFile()
+    sink = open(os.dup(cap.fileno()), "w", buffering=1, encoding="utf-8", errors="replace")
+    saved = ()
+    out, err = old_out, old_err
+    if fds_real:
+        old_out.flush(), old_err.flush()
+        saved = os.dup(1), os.dup(2)
+        out = open(os.dup(saved[0]), "w", buffering=1, encoding=old_out.encoding or "utf-8", errors="replace")
+        err = open(os.dup(saved[1]), "w", buffering=1, encoding=old_err.encoding or "utf-8", errors="replace")
+        os.dup2(cap.fileno(), 1), os.dup2(cap.fileno(), 2)
+        sys.stdout = out
+    sys.stderr = sink
+
+    def captured():
+        sink.flush()
+        with open(os.dup(cap.fileno()), "rb") as f:
+            f.seek(0)
+            return f.read().decode("utf-8", "replace")
+    try:
+        yield out, err, captured
+    finally:
+        for s in (sink, out, err):
+            with contextlib.suppress(Exception):
+                s.flush()
+        sys.stdout, sys.stderr = old_out, old_err
+        if saved:
+            os.dup2(saved[0], 1), os.dup2(saved[1], 2)
+            for fd in saved:
+                os.close(fd)
+            out.close(), err.close()
+        sink.close()
+        cap.close()
+
+
+def _native_note(text: str) -> str:
+    lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
+    if not lines:
+        return ""
+    more = f" (+{len(lines) - 1} more line(s))" if len(lines) > 1 else ""
+    return f"; the solver library said: {lines[0][:300]}{more}"
+
+
 def main(argv=None) -> int:
     from . import cli_extra  # noqa: F401  (registers further sub-commands)
+    from .jsonio import set_json_stream
+    from .progress import set_progress, set_progress_stream
     ap = build_parser()
-    args = ap.parse_args(argv)
+    argv = _join_negative_values(list(sys.argv[1:] if argv is None else argv), ap)
     try:
-        return args.func(args)
-    except BAD_INPUT as e:
-        print(f"mgtool: error: {e}", file=sys.stderr)
-        return 2
-    except MgtoolError as e:
-        print(f"mgtool: failed: {e}", file=sys.stderr)
-        return 1
+        args = ap.parse_args(argv)
+    except SystemExit as e:  # --help (0) or a usage error (2, one line already printed)
+        return e.code if isinstance(e.code, int) else 2
+    except KeyboardInterrupt:
+        print("mgtool: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    old_term = None
+    if threading_main():
+        old_term = signal.signal(signal.SIGTERM, _on_sigterm)
+    code, message, library = 0, None, ""
+    user_err = sys.stderr
+    try:
+        with _streams_with_library_output_captured() as (out, err, captured):
+            user_err = err
+            json_stdout = getattr(args, "json", None) == "-"
+            human = open(os.devnull, "w") if args.quiet else (err if json_stdout else out)
+            set_json_stream(out)
+            set_progress(not (args.no_progress or args.quiet))
+            set_progress_stream(err)
+            try:
+                with contextlib.redirect_stdout(human):
+                    _check_outputs(args)
+                    code = args.func(args)
+            except Interrupted as e:
+                code, message = 128 + e.signum, f"mgtool: {e.message}"
+            except KeyboardInterrupt:
+                code, message = EXIT_INTERRUPTED, "mgtool: interrupted (Ctrl-C); nothing was written"
+            except BAD_INPUT as e:
+                code, message = 2, f"mgtool: error: {e}"
+            except SolverError as e:
+                code, message = 1, f"mgtool: failed: {e}{_hint_suffix(str(e))}{_native_note(captured())}"
+            except MgtoolError as e:
+                code, message = 1, f"mgtool: failed: {e}{_native_note(captured())}"
+            finally:
+                set_json_stream(None)
+                set_progress_stream(None)
+                if args.quiet:
+                    human.close()
+            if not message and not args.quiet:
+                library = captured()
+            if message:
+                print(" ".join(message.split("\n")), file=err)
+            elif library.strip():
+                n = len([ln for ln in library.splitlines() if ln.strip()])
+                print(f"mgtool: note: the solver library printed {n} line(s) during the run"
+                      f"{_native_note(library)}", file=err)
+    except KeyboardInterrupt:  # a second Ctrl-C while cleaning up
+        code = EXIT_INTERRUPTED
+        print("mgtool: interrupted (Ctrl-C)", file=user_err if not user_err.closed else sys.stderr)
+    finally:
+        if old_term is not None:
+            signal.signal(signal.SIGTERM, old_term)
+    return code
+
+
+def threading_main() -> bool:
+    import threading
+    return threading.current_thread() is threading.main_thread()
 
 
 if __name__ == "__main__":  # pragma: no cover

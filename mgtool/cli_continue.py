@@ -5,21 +5,23 @@ from __future__ import annotations
 
 import math
 
-from .cli import _common, _setup, parse_pair, register
+from .cli import _common, _setup, int_at_least, parse_pair, positive_float, register
 from .errors import ParameterError
 
 
 def cmd_continue(args):
     from .bifurcation import continue_orbit
     from .periodic import PeriodicSolver
+    from .progress import activity
     from .report import write_json
     model, p, opts = _setup(args)
-    lo, hi = parse_pair(args.range)
+    lo, hi = parse_pair(args.range, increasing=False)
     if args.param not in p:
         raise ParameterError(f"unknown continuation parameter {args.param!r}; parameters: {', '.join(p)}")
     p.specs[args.param].check(lo), p.specs[args.param].check(hi)
-    br = continue_orbit(model, p, args.param, lo, hi, k=args.k, ds=args.ds, max_steps=args.max_steps,
-                        solver=PeriodicSolver(model, opts))
+    with activity(f"continue: {args.param} from {lo:g} to {hi:g}", enabled=not args.no_progress):
+        br = continue_orbit(model, p, args.param, lo, hi, k=args.k, ds=args.ds, max_steps=args.max_steps,
+                            solver=PeriodicSolver(model, opts))
     unit = p.specs[args.param].unit
     print(f"{len(br.points)} orbits from {args.param} = {br.points[0].value:.6g} to "
           f"{br.points[-1].value:.6g} {unit}; {br.message}")
@@ -27,7 +29,8 @@ def cmd_continue(args):
         print(f"  {b.kind} at {args.param} = {b.value:.9g} {unit} (multiplier {b.multiplier:.6g})")
     if args.json:
         write_json({"model": model.name, "param": args.param, "unit": unit, "k": br.k,
-                    "units": {"value": unit, "period": "s", "max_modulus": "1"},
+                    "units": {"value": unit, "period": "s", "max_modulus": "1", "n_unstable": "count",
+                              "bifurcations.value": unit, "bifurcations.multiplier": "1, [real, imaginary]"},
                     "points": [{"value": q.value, "period": q.period, "max_modulus": q.max_modulus,
                                 "n_unstable": q.n_unstable} for q in br.points],
                     "bifurcations": [{"kind": b.kind, "value": b.value,
@@ -56,8 +59,9 @@ def add(sub, common):
     _common(sp)
     sp.add_argument("--param", required=True, help="continuation parameter")
     sp.add_argument("--range", required=True, help="START:STOP of the parameter (SI)")
-    sp.add_argument("--k", type=int, default=1, help="period in mesh cycles (default 1)")
-    sp.add_argument("--ds", type=float, default=0.02, help="initial arclength step (scaled, default 0.02)")
-    sp.add_argument("--max-steps", type=int, default=200, help="continuation steps (default 200)")
+    sp.add_argument("--k", type=int_at_least(1), default=1, help="period in mesh cycles (default 1)")
+    sp.add_argument("--ds", type=positive_float, default=0.02,
+                    help="initial arclength step (scaled, default 0.02)")
+    sp.add_argument("--max-steps", type=int_at_least(1), default=200, help="continuation steps (default 200)")
     sp.add_argument("--plot", metavar="PATH.png", help="largest multiplier modulus along the branch")
     sp.set_defaults(func=cmd_continue)

@@ -9,7 +9,7 @@ converge (the message says what was tried), 2 for bad input.
 """
 from __future__ import annotations
 
-from .cli import _common, _setup, register  # noqa: F401  (_common: the shared options)
+from .cli import _common, _setup, int_at_least, positive_float, register  # noqa: F401  (_common: the shared options)
 
 PERIODIC_UNITS = {
     "period": "s (time between sections, k mesh cycles)",
@@ -26,19 +26,14 @@ PERIODIC_UNITS = {
 
 def cmd_periodic(args):
     from . import __version__
-    from .errors import ParameterError
     from .periodic import PeriodicSolver
     from .report import write_json
     model, p, opts = _setup(args)
-    if args.k < 1:
-        raise ParameterError(f"--k {args.k}: the period multiple must be >= 1")
-    if args.transient < 0:
-        raise ParameterError(f"--transient {args.transient}: must be >= 0 mesh cycles")
-    if not args.tol > 0:
-        raise ParameterError(f"--tol {args.tol}: must be > 0")
+    from .progress import activity
     ps = PeriodicSolver(model, opts)
-    orb = ps.shoot(p, k=args.k, transient_cycles=args.transient, tol=args.tol,
-                   max_iter=args.max_iter)
+    with activity("periodic: shooting", enabled=not args.no_progress):
+        orb = ps.shoot(p, k=args.k, transient_cycles=args.transient, tol=args.tol,
+                       max_iter=args.max_iter)
     fl = orb.floquet
     print(f"model {model.name}: period-{orb.k} orbit, T = {orb.period:.12g} s "
           f"({orb.k / orb.period:.6f} mesh cycles per s), {orb.iterations} Newton step(s), "
@@ -67,9 +62,10 @@ def cmd_periodic(args):
 def add(sub, common):
     sp = sub.add_parser("periodic", help="periodic orbit by shooting, Floquet multipliers, stability")
     common(sp)
-    sp.add_argument("--k", type=int, default=1, help="period in mesh cycles (default 1)")
-    sp.add_argument("--transient", type=int, default=10,
+    sp.add_argument("--k", type=int_at_least(1), default=1, help="period in mesh cycles (default 1)")
+    sp.add_argument("--transient", type=int_at_least(0), default=10,
                     help="mesh cycles from the static equilibrium before Newton (default 10)")
-    sp.add_argument("--tol", type=float, default=1e-10, help="scaled section residual (default 1e-10)")
-    sp.add_argument("--max-iter", type=int, default=12, help="Newton steps (default 12)")
+    sp.add_argument("--tol", type=positive_float, default=1e-10,
+                    help="scaled section residual (default 1e-10)")
+    sp.add_argument("--max-iter", type=int_at_least(1), default=12, help="Newton steps (default 12)")
     sp.set_defaults(func=cmd_periodic)

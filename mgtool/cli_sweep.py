@@ -1,15 +1,22 @@
 """``mgtool sweep``: parameter studies over grids or samples (docs/sweep.md)."""
 from __future__ import annotations
 
-from .cli import register
+from .cli import int_at_least, nonnegative_float, positive_float, register, solver_options
 from .errors import ParameterError
+
+SUMMARY_UNITS = {
+    "points_done": "count (points with a record, ok or failed)",
+    "points_failed": "count", "points_total": "count",
+    "out": "path of the netCDF-4 dataset (each variable carries its units attribute)",
+    "parts": "path of the per-point records",
+    "wall_time": "s",
+}
 
 
 def cmd_sweep(args):
     from .loading import load_model
     from .params import parse_assignments
     from .report import write_json
-    from .simulate import SolverOptions
     from .sweep import Study, parse_axis, parse_range, plot_quantity, plot_regime_map, read_points, \
         run_sweep, sample_points
     model = load_model(args.model)
@@ -44,8 +51,21 @@ def cmd_sweep(args):
                     "ranges": {k: list(v) for k, v in ranges.items()}}
     elif args.vary:
         raise ParameterError("--vary gives sampling ranges; use it with --sample")
-    opts = SolverOptions(method=args.method, rtol=args.rtol, atol=args.atol)
+    opts = solver_options(args)
     study = Study(args.model, base, axes, tuple(names), points, compute, opts, args.steady_tol, sampling)
+    if args.plot:  # what the plot needs is checked now, not after the run
+        if len(axes) not in (1, 2):
+            raise ParameterError("--plot draws one axis (quantity) or two axes (regime map) of a --grid; "
+                                 f"this study has {len(axes) or 'no'} grid axes")
+        if len(axes) == 1:
+            from .margins import TSPDR
+            from .sweep import _var_table
+            known = _var_table(study, tuple(TSPDR().points))
+            if args.plot_var not in known:
+                raise ParameterError(f"--plot-var {args.plot_var!r} is not computed by --compute "
+                                     f"{','.join(compute)}; choose from {', '.join(known)}")
+    import time
+    t0 = time.perf_counter()
     ds = run_sweep(study, args.out, executor=args.executor, workers=args.workers,
                    progress=not args.no_progress, checkpoint=args.checkpoint)
     done, failed, total = ds.attrs["points_done"], ds.attrs["points_failed"], ds.attrs["points_total"]
@@ -54,14 +74,17 @@ def cmd_sweep(args):
         dims = [d for d in ds["status"].dims]
         if len(dims) == 2:
             plot_regime_map(ds, dims[0], dims[1], args.plot, f"{model.name}: regime map")
-        elif len(dims) == 1 and dims[0] != "point":
-            plot_quantity(ds, args.plot_var, dims[0], args.plot)
         else:
-            raise ParameterError("--plot draws one axis (quantity) or two axes (regime map) of a grid")
+            plot_quantity(ds, args.plot_var, dims[0], args.plot)
         print(f"plot written to {args.plot}")
     if args.json:
-        write_json({"out": args.out, "points_done": done, "points_failed": failed, "points_total": total,
-                    "model": model.name, "compute": list(compute)}, args.json)
+        from . import __version__
+        from .sweep import parts_dir
+        write_json({"mgtool_version": __version__, "units": SUMMARY_UNITS, "out": args.out,
+                    "parts": str(parts_dir(args.out)), "points_done": done, "points_failed": failed,
+                    "points_total": total, "complete": done == total, "model": model.name,
+                    "compute": list(compute), "varied": list(study.varied),
+                    "wall_time": time.perf_counter() - t0}, args.json)
     return 0 if failed == 0 else 1
 
 
@@ -75,17 +98,16 @@ def add(sub, common):
     sp.add_argument("--sample", metavar="METHOD:N[:SEED]", help="Monte-Carlo sample: lhs or random, N points")
     sp.add_argument("--vary", action="append", default=[], metavar="NAME=LO:HI",
                     help="sampling range (NAME=geom:LO:HI for log-uniform); repeatable")
-    sp.add_argument("--seed", type=int, default=0, help="random seed of --sample (default 0)")
+    sp.add_argument("--seed", type=int_at_least(0), default=0, help="random seed of --sample (default 0)")
     sp.add_argument("--compute", default="steady",
                     help="comma list of steady, margins, spectrum, floquet (default steady)")
     sp.add_argument("--out", required=True, metavar="STUDY.nc", help="dataset to write (netCDF-4)")
     sp.add_argument("--executor", default="local",
                     help="local (default), dask://HOST:PORT, tcp://HOST:PORT or a scheduler file PATH.json")
-    sp.add_argument("--workers", type=int, default=None, help="local worker processes (default min(2, cpus))")
-    sp.add_argument("--checkpoint", type=float, default=60.0,
-                    help="rewrite the dataset every this many seconds while running (default 60)")
-    sp.add_argument("--steady-tol", type=float, default=1e-7, help="periodicity tolerance of the steady state")
-    sp.add_argument("--no-progress", action="store_true", help="no progress line on stderr")
+    sp.add_argument("--workers", type=int_at_least(1), default=None, help="local worker processes (default min(2, cpus))")
+    sp.add_argument("--checkpoint", type=nonnegative_float, default=60.0,
+                    help="rewrite the dataset every this many seconds while running (default 60; 0: at the end)")
+    sp.add_argument("--steady-tol", type=positive_float, default=1e-7, help="periodicity tolerance of the steady state")
     sp.add_argument("--plot", metavar="PATH.png", help="regime map (2 axes) or --plot-var over 1 axis")
     sp.add_argument("--plot-var", default="mesh_force_max", help="quantity plotted over one axis")
     sp.set_defaults(func=cmd_sweep)

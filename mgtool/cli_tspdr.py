@@ -3,8 +3,49 @@ from __future__ import annotations
 
 import math
 
-from .cli import _common, _setup, parse_pair, register
+from .cli import _common, _setup, int_at_least, parse_pair, positive_float, register
+from .cli import unit_interval as _unit_interval
 from .errors import ParameterError
+
+
+def margin_reasons(mg, config) -> dict:
+    """Why each undefined margin is undefined, from the located points, the
+    energy fits and the analysis notes (the ``undefined`` map of mgtool's
+    strict JSON, docs/cli.md)."""
+    out = {}
+    for k, v in mg.eta.items():
+        if math.isfinite(v):
+            continue
+        own = [n for n in mg.notes if n.startswith(f"{k}:")]
+        window = config.points[k][0] if k in config.points else None
+        if mg.points.get(k) is None:
+            out[k] = "; ".join(own) or f"point {k} not found in its window"
+        elif window is not None and mg.fits.get(window) is None:
+            wn = [n for n in mg.notes if n.startswith(f"{window}-pair window")]
+            out[k] = f"no energy fit in the {window}-pair window" + (f" ({'; '.join(wn)})" if wn else "")
+        else:
+            out[k] = "; ".join(own) or "not defined at this operating point"
+    return out
+
+
+def _with_reasons(block: dict, reasons: dict) -> dict:
+    """``block`` (a name -> number map) with its ``undefined`` reasons."""
+    und = {k: r for k, r in reasons.items() if k in block and not _finite(block[k])}
+    return {**block, "undefined": und} if und else dict(block)
+
+
+def _finite(v):
+    return isinstance(v, (int, float)) and math.isfinite(v)
+
+
+def _evaluation_dict(e) -> dict:
+    d = e.as_dict()
+    why = e.error or "the margin's point does not exist at this parameter value"
+    for key in ("eta", "eta_eq9_signed", "lead_time"):
+        d[key] = _with_reasons(d[key], {k: why for k in d[key]})
+    if not _finite(d["value"]):
+        d["undefined"] = {"value": why}
+    return d
 
 
 def _reading_args(sp):
@@ -13,7 +54,7 @@ def _reading_args(sp):
                          "mirror, step, step_wide, ramp_ends, ramp_start, orbit_energy")
     sp.add_argument("--mesh", default=None, metavar="NAME",
                     help="the mesh analysed (its partition and its K, L markers); default the first")
-    sp.add_argument("--marker", type=float, default=0.5,
+    sp.add_argument("--marker", type=_unit_interval, default=0.5,
                     help="position of K and L on the stiffness ramps, 0 (start) .. 1 (end); default 0.5")
 
 
@@ -51,11 +92,15 @@ def cmd_margins(args):
                           "points.state": "rad, rad/s (state_names)", "fits.decay": "1/s",
                           "lead_time": "s (t_alteration - t_point)"},
                 **mg.as_dict()}
+        why = margin_reasons(mg, config)
+        for key in ("eta", "eta_eq9_signed", "lead_time"):
+            data[key] = _with_reasons(data[key], why)
         write_json(data, args.json)
     return 0
 
 
 def cmd_critical(args):
+    from .progress import bar, callback
     from .report import write_json
     from .tspdr import critical_values
     model, p, opts = _setup(args)
@@ -63,13 +108,22 @@ def cmd_critical(args):
     base = {k: v for k, v in p.items() if v != model.default_params()[k]}
     names = tuple(args.margins.split(","))
     config, build = _config(args)
-    res = critical_values(args.model, base, args.param, lo, hi, names=names,
-                          scan_points=args.scan, xtol=args.xtol, options=opts, config=config,
-                          build_options=build or None, workers=args.workers, mesh=args.mesh)
+    if args.xtol >= 1:
+        raise ParameterError(f"--xtol {args.xtol:g}: the relative search tolerance must be < 1")
+    with bar("critical: scan and searches", unit="task", enabled=not args.no_progress) as b:
+        res = critical_values(args.model, base, args.param, lo, hi, names=names,
+                              scan_points=args.scan, xtol=args.xtol, options=opts, config=config,
+                              build_options=build or None, workers=args.workers, mesh=args.mesh,
+                              max_evaluations=args.max_evaluations, progress=callback(b))
     unit = res.unit
     for k, cv in res.values.items():
-        if math.isnan(cv.value):
-            print(f"critical {k}: none in range ({cv.message})")
+        if cv.status == "edge_of_defined_region":
+            print(f"critical {k}: none; {cv.message}")
+        elif cv.status == "budget_exhausted":
+            print(f"critical {k}: search stopped, budget of --max-evaluations {args.max_evaluations} "
+                  f"spent ({cv.message}); raise --max-evaluations or narrow --range")
+        elif math.isnan(cv.value):
+            print(f"critical {k}: none in range ({cv.status}: {cv.message})")
         else:
             print(f"critical {k}: {args.param} = {cv.value:.6g} {unit} "
                   f"(bracket {cv.bracket[0]:.6g}..{cv.bracket[1]:.6g}, {len(cv.history)} evaluations)")
@@ -84,9 +138,18 @@ def cmd_critical(args):
                   f"({'changes' if c['count_changes'] else 'does NOT change'})")
     print(f"wall time {res.wall_time:.2f} s")
     if args.json:
-        write_json({"model": model.name, "units": {"critical": unit, "wall_time": "s",
-                                                   "intersections": "count (right, left)"},
-                    **res.as_dict()}, args.json)
+        from . import __version__
+        data = res.as_dict()
+        data["critical"] = _with_reasons(data["critical"],
+                                         {k: f"{v.status}: {v.message}" for k, v in res.values.items()})
+        data["evaluations"] = [_evaluation_dict(e) for e in res.evaluations]
+        write_json({"mgtool_version": __version__, "model": model.name,
+                    "units": {"critical": unit, "value": unit, "bracket": unit, "history": f"[{unit}, margin]",
+                              "regimes.from": unit, "regimes.to": unit, "wall_time": "s",
+                              "eta": "1 (Eq. 9); rad/s where uses_eta_R (Eq. 10)",
+                              "lead_time": "s (t_alteration - t_point)",
+                              "intersections": "count (right, left)"},
+                    **data}, args.json)
     if args.plot:
         from .plots_tspdr import plot_margins
         plot_margins(res, args.plot)
@@ -106,8 +169,11 @@ def add(sub, common):
     sp.add_argument("--param", default="J_l", help="search parameter (default J_l)")
     sp.add_argument("--range", default="5e-5:3e-2", help="LO:HI of the search parameter (SI)")
     sp.add_argument("--margins", default="A,B,C,D", help="comma-separated margins to search")
-    sp.add_argument("--scan", type=int, default=12, help="seed values on the range (default 12)")
-    sp.add_argument("--xtol", type=float, default=1e-4, help="relative search tolerance (default 1e-4)")
-    sp.add_argument("--workers", type=int, default=None, help="local processes (default 2)")
+    sp.add_argument("--scan", type=int_at_least(2), default=12, help="seed values on the range (default 12)")
+    sp.add_argument("--xtol", type=positive_float, default=1e-4,
+                    help="relative search tolerance, 0 < xtol < 1 (default 1e-4)")
+    sp.add_argument("--max-evaluations", type=int_at_least(1), default=60,
+                    help="steady states each search may add to the scan before it stops (default 60)")
+    sp.add_argument("--workers", type=int_at_least(1), default=None, help="local processes (default 2)")
     sp.add_argument("--plot", metavar="PATH.png", help="margins over the parameter with the critical values")
     sp.set_defaults(func=cmd_critical)

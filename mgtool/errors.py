@@ -34,3 +34,13 @@ class SolverError(MgtoolError, RuntimeError):
 
 class SearchError(MgtoolError, ValueError):
     """A search (critical value, inversion) cannot proceed: no sign change, bad range, ..."""
+
+
+class Interrupted(KeyboardInterrupt):
+    """The run was stopped by a signal (Ctrl-C, SIGTERM); ``message`` says
+    what was saved and how to go on, ``signum`` the signal (exit 128 + signum)."""
+
+    def __init__(self, message: str, signum: int = 2):
+        super().__init__(message)
+        self.message = message
+        self.signum = signum

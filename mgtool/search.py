@@ -5,9 +5,12 @@ next value is found by interpolating the pairs ``(q, eta)`` to ``eta = 0``
 (Fig. 10: secant through the two values nearest to zero, in ``log q`` for a
 positive parameter, the step limited to twice their spread).  Once a sign
 change is bracketed the search cannot wander off: with both ends defined it
-is Brent's method inside the bracket; where the margin is undefined on one
-side (Table 2's "-") a secant from the defined side is accepted only well
-inside the bracket, else the bracket is bisected.  The search stops when
+is Brent's method inside the bracket.  A critical value is a sign change
+of the *defined* margin: where the margin becomes undefined (its point no
+longer exists, or the model has no operating point) the step from a value
+to ``nan`` is the edge of the defined region, reported with its bracket
+and no value; a zero just before such an edge is still found (the gap is
+narrowed while the defined side extrapolates to a zero inside it).  The search stops when
 the bracket is narrower than ``xtol`` (relative) or ``|eta| < ftol``.  The
 whole history is returned, like Table 2.
 """
@@ -23,20 +26,47 @@ from scipy.optimize import brentq
 from .errors import SearchError
 
 
+#: How a search ended (``CriticalValue.status``).
+STATUSES = {
+    "converged": "a sign change of the defined margin, located to the tolerance",
+    "no_sign_change": "the margin is defined and keeps one sign over the range",
+    "edge_of_defined_region": "the margin keeps one sign up to where it ceases to be defined "
+                              "(its point no longer exists); that edge is not a critical value",
+    "undefined": "the margin is undefined everywhere it was evaluated",
+    "budget_exhausted": "stopped after max_evaluations evaluations before the search ended",
+}
+
+
 @dataclass(frozen=True)
 class CriticalValue:
-    """Result of one search: the value, its bracket and the history."""
+    """Result of one search: the value, its bracket and the history.
+
+    ``value`` is ``nan`` unless ``status == "converged"``; ``bracket`` is
+    then the pair of evaluated parameter values that encloses what was
+    found (the root, the edge of the defined region, or the whole range).
+    """
     name: str
-    value: float  # nan if no zero in range
+    value: float  # nan unless converged
     bracket: tuple
-    history: tuple  # ((q, eta), ...) in evaluation order
+    history: tuple  # ((q, eta), ...) in evaluation order; eta nan where undefined
     converged: bool
     message: str
+    status: str = "converged"
+    evaluations: int = 0  # new evaluations made by this search (history not counted)
 
     def as_dict(self):
-        return {"name": self.name, "value": self.value, "bracket": list(self.bracket),
-                "history": [list(h) for h in self.history], "converged": self.converged,
-                "message": self.message}
+        d = {"name": self.name, "value": self.value, "status": self.status, "bracket": list(self.bracket),
+             "history": [list(h) for h in self.history], "converged": self.converged,
+             "evaluations": self.evaluations, "message": self.message}
+        und = {}
+        if not math.isfinite(self.value):
+            und["value"] = f"no critical value ({self.status}): {self.message}"
+        for i, (_, v) in enumerate(self.history):
+            if not math.isfinite(v):
+                und[f"history[{i}][1]"] = f"{self.name} undefined at this parameter value"
+        if und:
+            d["undefined"] = und
+        return d
 
 
 def _x(q, log):
@@ -47,91 +77,150 @@ def _q(x, log):
     return math.exp(x) if log else x
 
 
+class _Budget(Exception):
+    """The evaluation budget of a search is spent."""
+
+
 def find_zero(f: Callable[[float], float], seeds: Sequence[float], lo: float, hi: float, *,
               name: str = "eta", xtol: float = 1e-5, ftol: float = 0.0, max_iter: int = 40,
               history: list | None = None, log: bool | None = None,
-              max_extrapolations: int = 4) -> CriticalValue:
+              max_extrapolations: int = 4, max_evaluations: int | None = None) -> CriticalValue:
     """Zero of ``f`` in ``[lo, hi]`` by safeguarded interpolation from ``seeds``.
 
-    ``f(q)`` returns the margin, or ``nan`` where it is undefined (then the
-    side of the bracket on which ``nan`` lies is treated as "past the
-    critical value").  ``history`` may hold evaluations already made
-    (``(q, eta)`` pairs), which are reused.
+    ``f(q)`` returns the margin, or ``nan`` where it is undefined.  A
+    critical value is a sign change between two *defined* values; the step
+    from a value to ``nan`` is the edge of the margin's defined region and
+    is reported as such (``status="edge_of_defined_region"``, no value).
+    Where the defined side extrapolates to a zero inside such a gap, the gap
+    is narrowed first, so a sign change just before the edge is found.
+    ``history`` may hold evaluations already made (``(q, eta)`` pairs),
+    which are reused and not counted against ``max_evaluations`` (the
+    number of new calls of ``f`` allowed; ``None``: no limit beyond
+    ``max_iter``).
     """
-    if not (lo < hi):
-        raise SearchError(f"search range {lo:g}:{hi:g} is empty; give LO < HI")
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+        raise SearchError(f"search range {lo:g}:{hi:g} is empty or not finite; give finite LO < HI")
+    if not (math.isfinite(xtol) and xtol > 0):
+        raise SearchError(f"search tolerance xtol = {xtol:g} must be a finite number > 0")
+    if max_evaluations is not None and not (int(max_evaluations) == max_evaluations and max_evaluations >= 1):
+        raise SearchError(f"max_evaluations = {max_evaluations} must be a whole number >= 1")
     log = (lo > 0) if log is None else log
     hist = list(history or [])
     cache = {q: v for q, v in hist}
+    n_new = 0
 
     def ev(q):
+        nonlocal n_new
         if q not in cache:
+            if max_evaluations is not None and n_new >= max_evaluations:
+                raise _Budget
+            n_new += 1
             cache[q] = float(f(q))
             hist.append((q, cache[q]))
         return cache[q]
 
+    def result(value, br, converged, message, status):
+        return CriticalValue(name, value, tuple(br), tuple(hist), converged, message, status, n_new)
+
     for s in seeds:
         if not (lo <= s <= hi):
             raise SearchError(f"seed {s:g} outside the search range {lo:g}:{hi:g}")
-        ev(s)
+    try:
+        for s in seeds:
+            ev(s)
+        return _search(ev, hist, lo, hi, log, name, xtol, ftol, max_iter, max_extrapolations, result)
+    except _Budget:
+        br = _sign_bracket(hist, lo, hi)
+        where = (f"; last bracket {br[0][0]:.6g}..{br[1][0]:.6g}" if br is not None else
+                 "; no sign change bracketed yet")
+        return result(math.nan, (br[0][0], br[1][0]) if br else (lo, hi), False,
+                      f"{name}: evaluation budget spent ({max_evaluations} evaluations, max_evaluations)"
+                      + where, "budget_exhausted")
 
-    def sign(v):
-        return 0 if math.isnan(v) else (1 if v > 0 else -1)
 
-    def bracket():
-        pts = sorted((q, v) for q, v in hist if lo <= q <= hi)
-        for (q0, v0), (q1, v1) in zip(pts, pts[1:]):
-            s0, s1 = sign(v0), sign(v1)
-            if s0 > 0 and s1 <= 0 or s0 < 0 and s1 > 0:
-                return (q0, v0), (q1, v1)
-        return None
+def _sorted_in_range(hist, lo, hi):
+    return sorted((q, v) for q, v in hist if lo <= q <= hi)
 
+
+def _sign_bracket(hist, lo, hi):
+    """First pair of neighbouring evaluations, both defined, of opposite sign."""
+    pts = _sorted_in_range(hist, lo, hi)
+    for (q0, v0), (q1, v1) in zip(pts, pts[1:]):
+        if not (math.isnan(v0) or math.isnan(v1)) and (v0 > 0 > v1 or v0 < 0 < v1):
+            return (q0, v0), (q1, v1)
+    return None
+
+
+def _edges(hist, lo, hi):
+    """Neighbouring pairs with exactly one side undefined: ``((q_def, v), q_undef)``."""
+    pts = _sorted_in_range(hist, lo, hi)
+    out = []
+    for (q0, v0), (q1, v1) in zip(pts, pts[1:]):
+        if math.isnan(v0) != math.isnan(v1):
+            out.append(((q1, v1), q0) if math.isnan(v0) else ((q0, v0), q1))
+    return out
+
+
+def _search(ev, hist, lo, hi, log, name, xtol, ftol, max_iter, max_extrapolations, result):
+    cache = dict(hist)
     n_extra = 0
+    xlo, xhi = _x(lo, log), _x(hi, log)
+
+    def narrow(a, b):
+        return abs(_x(b, log) - _x(a, log)) <= xtol * (1 if log else max(abs(a), abs(b), 1e-300))
+
     for _ in range(max_iter):
-        br = bracket()
+        cache.update(hist)
         good = [(q, v) for q, v in hist if not math.isnan(v)]
-        if any(abs(v) <= ftol for _, v in good) and ftol > 0:
-            q, v = min(good, key=lambda h: abs(h[1]))
-            return CriticalValue(name, q, (q, q), tuple(hist), True, f"|{name}| <= {ftol:g} at {q:.6g}")
+        zero = [(q, v) for q, v in good if v == 0.0 or (ftol > 0 and abs(v) <= ftol)]
+        if zero:
+            q, v = min(zero, key=lambda h: abs(h[1]))
+            return result(q, (q, q), True, f"|{name}| = {abs(v):.3g} <= ftol = {ftol:g} at {q:.6g}",
+                          "converged")
+        br = _sign_bracket(hist, lo, hi)
         if br is not None:
             (a, fa), (b, fb) = br
             xa, xb = _x(a, log), _x(b, log)
+            if narrow(a, b):
+                x0 = xa - fa * (xb - xa) / (fb - fa)
+                return result(_q(x0, log), (a, b), True,
+                              f"bracket narrower than xtol = {xtol:g} (relative)", "converged")
             width_tol = xtol * (1 if log else max(abs(a), abs(b), 1e-300))
-            if abs(xb - xa) <= width_tol:
-                # the zero lies in [a, b]; interpolate once more when both sides are defined
-                if not math.isnan(fa) and not math.isnan(fb) and fa != fb:
-                    x0 = xa - fa * (xb - xa) / (fb - fa)
-                else:
-                    x0 = 0.5 * (xa + xb)
-                return CriticalValue(name, _q(x0, log), (a, b), tuple(hist), True,
-                                     f"bracket narrower than xtol = {xtol:g} (relative)")
-            if not math.isnan(fa) and not math.isnan(fb):
-                # both sides defined: Brent's method (superlinear, never leaves the bracket)
-                def g(x):
-                    v = ev(_q(x, log))
-                    if math.isnan(v):
-                        raise _Undefined
-                    return v
-                try:
-                    brentq(g, xa, xb, xtol=0.5 * width_tol, rtol=1e-15, maxiter=max_iter)
-                except (_Undefined, RuntimeError):
-                    pass
+
+            def g(x):
+                v = ev(_q(x, log))
+                if math.isnan(v):
+                    raise _Undefined
+                return v
+            try:  # Brent's method: superlinear, never leaves the bracket
+                brentq(g, xa, xb, xtol=0.5 * width_tol, rtol=1e-15, maxiter=max_iter)
+            except (_Undefined, RuntimeError):
+                pass  # an undefined value inside: the next pass sees the smaller pairs
+            continue
+        # no sign change: narrow an edge gap where the defined side points to a zero inside it
+        step = None
+        for (qd, vd), qu in _edges(hist, lo, hi):
+            if narrow(qd, qu):
                 continue
-            # one side undefined: secant from the defined side, else bisection
-            side = [(q, v) for q, v in good if (q <= a if math.isnan(fb) else q >= b)]
-            side = sorted(side, key=lambda h: abs(_x(h[0], log) - (xa if math.isnan(fb) else xb)))[:2]
+            side = sorted((h for h in good if (h[0] <= qd if qu > qd else h[0] >= qd)),
+                          key=lambda h: abs(_x(h[0], log) - _x(qd, log)))[:2]
             x_new = _interpolate([(_x(q, log), v) for q, v in side]) if len(side) == 2 else None
-            w = xb - xa
-            if x_new is None or not (xa + 0.05 * w < x_new < xb - 0.05 * w):
-                x_new = 0.5 * (xa + xb)
-            ev(_q(x_new, log))
+            xd, xu = _x(qd, log), _x(qu, log)
+            if x_new is not None and min(xd, xu) <= x_new <= max(xd, xu):
+                w = xu - xd
+                x_new = min(max(x_new, xd + 0.05 * w), xd + 0.95 * w) if w > 0 else \
+                    max(min(x_new, xd + 0.05 * w), xd + 0.95 * w)
+                step = x_new
+                break
+        if step is not None:
+            ev(_q(step, log))
             continue
         # no bracket yet: extrapolate from the defined points (Fig. 10), stay in range
         n_extra += 1
         if n_extra > max_extrapolations:
             break
         if len(good) < 2:
-            grid = np.linspace(_x(lo, log), _x(hi, log), 5)
+            grid = np.linspace(xlo, xhi, 5)
             q_new = next((_q(x, log) for x in grid if _q(x, log) not in cache), None)
             if q_new is None:
                 break
@@ -146,18 +235,37 @@ def find_zero(f: Callable[[float], float], seeds: Sequence[float], lo: float, hi
             span = 2 * abs(x1 - x2)
             x_new = min(max(x_new, x1 - span), x1 + span)
         xs = [_x(q, log) for q, _ in hist]
-        if x_new is None or not (_x(lo, log) <= x_new <= _x(hi, log)) or \
-                min(abs(x_new - x) for x in xs) < 1e-12:
+        if x_new is None or not (xlo <= x_new <= xhi) or min(abs(x_new - x) for x in xs) < 1e-12:
             # step to the largest unexplored gap
-            allx = sorted(set(xs) | {_x(lo, log), _x(hi, log)})
+            allx = sorted(set(xs) | {xlo, xhi})
             gaps = [(b - a, 0.5 * (a + b)) for a, b in zip(allx, allx[1:])]
             width, x_new = max(gaps)
-            if width < 1e-3 * (_x(hi, log) - _x(lo, log)):
+            if width < 1e-3 * (xhi - xlo):
                 break
         ev(_q(x_new, log))
+    return _no_root(hist, lo, hi, name, result)
+
+
+def _no_root(hist, lo, hi, name, result):
+    """The result of a search that found no sign change of the defined margin."""
+    good = [(q, v) for q, v in _sorted_in_range(hist, lo, hi) if not math.isnan(v)]
     seen = ", ".join(f"{q:.4g}: {v:.4g}" for q, v in sorted(hist))
-    return CriticalValue(name, math.nan, (lo, hi), tuple(hist), False,
-                         f"{name} has no zero in {lo:g}:{hi:g} (margins seen: {seen})")
+    if not good:
+        return result(math.nan, (lo, hi), False,
+                      f"{name} is undefined at every value evaluated in {lo:g}:{hi:g} "
+                      f"(its point does not exist there)", "undefined")
+    sign = "positive" if good[0][1] > 0 else "negative"
+    edges = _edges(hist, lo, hi)
+    if edges:
+        (qd, vd), qu = min(edges, key=lambda e: abs(e[0][1]))
+        a, b = sorted((qd, qu))
+        return result(math.nan, (a, b), False,
+                      f"{name} stays {sign} where defined and is {vd:.4g} at {qd:.6g}, its last defined "
+                      f"value before it becomes undefined at {qu:.6g} (edge of the defined region, "
+                      f"not a sign change; margins seen: {seen})", "edge_of_defined_region")
+    return result(math.nan, (lo, hi), False,
+                  f"{name} has no zero in {lo:g}:{hi:g}: it stays {sign} (margins seen: {seen})",
+                  "no_sign_change")
 
 
 class _Undefined(Exception):

@@ -49,7 +49,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from .errors import MgtoolError, ParameterError, SearchError
+from .errors import Interrupted, MgtoolError, ParameterError, SearchError
 from .simulate import SolverOptions
 
 COMPUTE = ("steady", "margins", "spectrum", "floquet")
@@ -431,7 +431,40 @@ def _margins(an, p, ss, strs) -> dict:
     return out
 
 
-def _local_init(model_spec, options):
+def die_with_parent(parent_pid: int | None = None, interval: float = 0.2) -> None:
+    """Make this (worker) process end when its parent ends, also on SIGKILL
+    of the parent: ``PR_SET_PDEATHSIG`` on Linux, and everywhere a daemon
+    thread that polls :func:`os.getppid` every ``interval`` s (a process
+    whose parent died is re-parented, so its parent PID changes)."""
+    parent = os.getppid() if parent_pid is None else parent_pid
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG = 1
+        except (OSError, AttributeError):
+            pass
+
+    def watch():
+        while True:
+            if os.getppid() != parent:
+                os._exit(70)
+            time.sleep(interval)
+    if os.getppid() != parent:
+        os._exit(70)
+    threading.Thread(target=watch, name="mgtool-parent-watch", daemon=True).start()
+
+
+def _local_init(model_spec, options, parent_pid=None, inherited_fds=()):
+    # Ctrl-C in a terminal reaches the whole process group: the parent
+    # handles it (and ends the workers), a worker must not print a traceback
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    die_with_parent(parent_pid)
+    for fd in inherited_fds:  # the parent's lock on --out is the parent's alone
+        try:
+            os.close(fd)
+        except OSError:
+            pass
     _analysis(model_spec, options)  # build once per worker, before the first point
 
 
@@ -473,6 +506,82 @@ def _read_parts(pdir: Path, n: int) -> dict:
         if 0 <= i < n:
             done[i] = rec
     return done
+
+
+def lock_path(out: str | Path) -> Path:
+    """The lock file that keeps two sweeps off one ``--out``."""
+    out = Path(out)
+    return out.with_name(out.name + ".lock")
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+class StudyLock:
+    """An exclusive lock on a study's output (``<out>.lock``, holding the PID).
+
+    ``fcntl.flock`` on the file: the kernel releases it when its holder ends
+    (also on SIGKILL), so a lock left by a dead process is simply taken over
+    (the PID in the file is then replaced).  A live holder gives a
+    :class:`ParameterError` naming the lock file and its PID."""
+
+    def __init__(self, out: str | Path):
+        self.path = lock_path(out)
+        self.fd = None
+
+    def acquire(self):
+        import fcntl
+        for _ in range(5):
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                try:
+                    pid = int(os.read(fd, 32).decode().split()[0])
+                except (ValueError, IndexError, OSError):
+                    pid = None
+                os.close(fd)
+                if pid is not None and not _pid_alive(pid):
+                    raise ParameterError(
+                        f"the study lock {self.path} is held by the workers of PID {pid}, which has ended; "
+                        f"they are exiting: retry in a few seconds")
+                raise ParameterError(
+                    f"another sweep (PID {pid if pid is not None else 'unknown'}) is writing this study: "
+                    f"lock file {self.path}; wait for it to finish or choose another --out")
+            try:  # the file may have been removed and made anew since we opened it
+                same = os.fstat(fd).st_ino == os.stat(self.path).st_ino
+            except FileNotFoundError:
+                same = False
+            if not same:
+                os.close(fd)
+                continue
+            os.ftruncate(fd, 0)
+            os.write(fd, f"{os.getpid()}\n".encode())
+            self.fd = fd
+            return self
+        raise ParameterError(f"cannot take the study lock {self.path} (it keeps being replaced)")
+
+    def release(self):
+        if self.fd is not None:
+            try:
+                os.unlink(self.path)
+            except FileNotFoundError:
+                pass
+            os.close(self.fd)
+            self.fd = None
+
+    def __enter__(self):
+        return self.acquire()
+
+    def __exit__(self, *exc):
+        self.release()
 
 
 def _prepare_parts(study: Study, out: Path, meta: dict) -> Path:
@@ -597,39 +706,23 @@ def _metadata(study: Study, model, p0) -> dict:
 
 # ------------------------------------------------------------------ executors
 class _Progress:
-    def __init__(self, total: int, done: int, enabled: bool, stream=None):
-        self.total, self.start_done, self.done, self.failed = total, done, done, 0
-        self.enabled, self.t0, self.last = enabled, time.perf_counter(), 0.0
-        self.stream = stream or sys.stderr
-        self.tty = getattr(self.stream, "isatty", lambda: False)()
+    """Points done, failed, and the time left: a tqdm bar (mgtool.progress)
+    on a terminal, nothing otherwise."""
+
+    def __init__(self, total: int, done: int, enabled: bool):
+        from .progress import bar
+        self.done, self.failed = done, 0
+        self._cm = bar("sweep", total=total, unit="pt", initial=done, enabled=enabled)
+        self.bar = self._cm.__enter__()
 
     def update(self, rec):
         self.done += 1
         self.failed += rec["status"] != "ok"
-        if not self.enabled:
-            return
-        now = time.perf_counter()
-        if now - self.last < (0.2 if self.tty else 5.0) and self.done < self.total:
-            return
-        self.last = now
-        el = now - self.t0
-        rate = (self.done - self.start_done) / el if el > 0 else 0.0
-        eta = (self.total - self.done) / rate if rate > 0 else math.inf
-        frac = self.done / self.total
-        bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
-        msg = (f"sweep [{bar}] {self.done}/{self.total} {rate:.2f} pt/s ETA "
-               f"{_hms(eta)} failed {self.failed}")
-        self.stream.write(("\r" + msg) if self.tty else (msg + "\n"))
-        if self.tty and self.done == self.total:
-            self.stream.write("\n")
-        self.stream.flush()
+        self.bar.postfix(f"failed {self.failed}")
+        self.bar.update()
 
-
-def _hms(s):
-    if not math.isfinite(s):
-        return "--:--"
-    s = int(round(s))
-    return f"{s // 3600}:{s // 60 % 60:02d}:{s % 60:02d}" if s >= 3600 else f"{s // 60:02d}:{s % 60:02d}"
+    def close(self):
+        self._cm.__exit__(None, None, None)
 
 
 def connect_dask(executor: str, timeout: float = 10.0):
@@ -705,6 +798,15 @@ def run_sweep(study: Study, out: str | Path, *, executor: str = "local", workers
     if not out.parent.is_dir():
         raise ParameterError(f"output directory {out.parent} does not exist")
     meta = _metadata(study, model, p0)
+    lock = StudyLock(out).acquire()  # before the scheduler and the parts: a second sweep stops here
+    try:
+        return _run_locked(study, out, meta, lock, executor, workers, progress, checkpoint, client,
+                           connect_timeout)
+    finally:
+        lock.release()
+
+
+def _run_locked(study, out, meta, lock, executor, workers, progress, checkpoint, client, connect_timeout):
     own_client = False
     if client is None and executor != "local" and not executor.startswith("local:"):
         client = connect_dask(executor, connect_timeout)  # fails before any work
@@ -735,8 +837,9 @@ def run_sweep(study: Study, out: str | Path, *, executor: str = "local", workers
     old_term = None
     if threading.current_thread() is threading.main_thread():
         def _term(signum, frame):
-            raise KeyboardInterrupt(f"signal {signum}")
+            raise Interrupted("terminated (SIGTERM)", signum)
         old_term = signal.signal(signal.SIGTERM, _term)
+    interrupted = None
     try:
         if todo:
             if client is not None:
@@ -750,24 +853,46 @@ def run_sweep(study: Study, out: str | Path, *, executor: str = "local", workers
             else:
                 nw = int(executor.split(":", 1)[1]) if executor.startswith("local:") else \
                     (workers or min(2, os.cpu_count() or 1))
-                with ProcessPoolExecutor(min(nw, len(todo)), initializer=_local_init,
-                                         initargs=(study.model, study.options)) as ex:
+                ex = ProcessPoolExecutor(min(nw, len(todo)), initializer=_local_init,
+                                         initargs=(study.model, study.options, os.getpid(), (lock.fd,)))
+                try:
                     futs = [ex.submit(_local_task, a) for a in args]
-                    try:
-                        for f in as_completed(futs):
-                            finish(f.result())
-                    except BaseException:
-                        for f in futs:
-                            f.cancel()
-                        raise
+                    for f in as_completed(futs):
+                        finish(f.result())
+                except BaseException:
+                    _stop_pool(ex)
+                    raise
+                ex.shutdown(wait=True)
+    except KeyboardInterrupt as e:
+        interrupted = e
     finally:
         if old_term is not None:
             signal.signal(signal.SIGTERM, old_term)
         if own_client:
             client.close()
+        prog.close()
     ds = assemble(study, records, meta)
     write_dataset(ds, out)
+    if interrupted is not None:
+        what = interrupted.message if isinstance(interrupted, Interrupted) else "interrupted (Ctrl-C)"
+        signum = interrupted.signum if isinstance(interrupted, Interrupted) else signal.SIGINT
+        done = len(records)
+        raise Interrupted(f"sweep {what}: {done}/{n} points saved in {pdir} and {out}; "
+                          f"run the same command again to compute the other {n - done}", signum)
     return ds
+
+
+def _stop_pool(ex):
+    """Cancel what has not started and end the worker processes now."""
+    procs = list(getattr(ex, "_processes", {}).values())  # no public handle on the processes
+    ex.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        try:
+            p.terminate()
+        except (OSError, AttributeError):
+            pass
+    for p in procs:
+        p.join(5)
 
 
 def open_study(path: str | Path):

@@ -52,6 +52,8 @@ _W = {}
 
 
 def _worker_init(model_spec, build_options, options, config, tol, mesh=None):
+    from .sweep import die_with_parent
+    die_with_parent()  # a killed critical run leaves no orphaned workers
     _W["model"] = load_model(model_spec, **dict(build_options))
     _W["an"] = MarginAnalysis(_W["model"], options, config, mesh=mesh)
     _W["tol"] = tol
@@ -96,7 +98,7 @@ def _eval_task(args):
 
 
 def _search_task(args):
-    base, param, name, lo, hi, scan, xtol, use_R = args
+    base, param, name, lo, hi, scan, xtol, use_R, *budget = args
     cache = {ev.q: ev for ev in scan}
 
     def margin(q):
@@ -118,7 +120,7 @@ def _search_task(args):
 
     hist = [(ev.q, margin(ev.q)) for ev in scan]
     res = find_zero(margin, [], lo, hi, name=f"eta_{name}" + ("_R" if use_R else ""),
-                    xtol=xtol, history=hist)
+                    xtol=xtol, history=hist, max_evaluations=budget[0] if budget else None)
     return res, [cache[q] for q, _ in res.history]
 
 
@@ -147,7 +149,8 @@ def critical_values(model_spec: str = "paper_4dof", base: dict | None = None, pa
                     lo: float = 5e-5, hi: float = 3e-2, *, names=NAMES, scan_points: int = 10,
                     xtol: float = 1e-5, tol: float = 1e-6, options: SolverOptions = SolverOptions(),
                     config: TSPDR = TSPDR(), build_options: dict | None = None, workers: int | None = None,
-                    eta_R: bool = True, mesh: str | None = None) -> CriticalAnalysis:
+                    eta_R: bool = True, mesh: str | None = None, max_evaluations: int | None = None,
+                    progress=None) -> CriticalAnalysis:
     """Critical values of ``param`` where the margins ``names`` vanish.
 
     An Eq. (9) margin vanishes where its point meets the alteration; it is
@@ -156,7 +159,9 @@ def critical_values(model_spec: str = "paper_4dof", base: dict | None = None, pa
     where the energy fit is not).  With ``eta_R`` the Eq. (10) margin of the
     points in ``config.eta_R_for`` is searched too (keys ``D_R``...).
     ``mesh``: the mesh analysed (name; default the first): its partition and
-    its K, L markers (:class:`MarginAnalysis`).
+    its K, L markers (:class:`MarginAnalysis`).  ``max_evaluations`` bounds
+    the new steady states of each search (the scan not counted);
+    ``progress(done, total)`` is called as scan points and searches finish.
     """
     t0 = time.perf_counter()
     build_options = dict(build_options or {})
@@ -171,6 +176,8 @@ def critical_values(model_spec: str = "paper_4dof", base: dict | None = None, pa
     spec.check(lo), spec.check(hi)
     if not lo < hi:
         raise SearchError(f"search range {lo:g}:{hi:g} is empty; give LO < HI")
+    if int(scan_points) != scan_points or scan_points < 2:
+        raise SearchError(f"scan_points = {scan_points}: the scan needs a whole number >= 2 of values")
     bad = [n for n in names if n not in config.points]
     if bad:
         raise SearchError(f"unknown margin(s) {bad}; margins are {list(config.points)}")
@@ -180,7 +187,12 @@ def critical_values(model_spec: str = "paper_4dof", base: dict | None = None, pa
     init = (model_spec, tuple(build_options.items()), options, config, tol, mesh)
     bt = tuple(base.items())
     with ProcessPoolExecutor(workers, initializer=_worker_init, initargs=init) as ex:
-        scan = list(ex.map(_eval_task, [(bt, param, float(q)) for q in grid]))
+        total = len(grid) + len(names) + (sum(n in config.eta_R_for for n in names) if eta_R else 0)
+        scan = []
+        for e in ex.map(_eval_task, [(bt, param, float(q)) for q in grid]):
+            scan.append(e)
+            if progress is not None:
+                progress(len(scan), total)
         failed = [e for e in scan if e.error]
         if len(failed) == len(scan):
             raise SearchError(f"the model cannot run anywhere in {param} = {lo:g}:{hi:g} "
@@ -188,10 +200,15 @@ def critical_values(model_spec: str = "paper_4dof", base: dict | None = None, pa
         # the searches that bisect a jump (the velocity-maximum points B, D)
         # take longest: start them first so the processes stay balanced
         order = sorted(names, key=lambda n: config.points[n][1] not in ("max", "min"))
-        tasks = [(bt, param, n, lo, hi, scan, xtol, False) for n in order]
+        tasks = [(bt, param, n, lo, hi, scan, xtol, False, max_evaluations) for n in order]
         if eta_R:
-            tasks += [(bt, param, n, lo, hi, scan, xtol, True) for n in names if n in config.eta_R_for]
-        results = list(ex.map(_search_task, tasks))
+            tasks += [(bt, param, n, lo, hi, scan, xtol, True, max_evaluations)
+                      for n in names if n in config.eta_R_for]
+        results = []
+        for r in ex.map(_search_task, tasks):
+            results.append(r)
+            if progress is not None:
+                progress(len(scan) + len(results), total)
         values, allev = {}, {e.q: e for e in scan}
         for task, (res, evs) in zip(tasks, results):
             key = task[2] + ("_R" if task[7] else "")

@@ -66,11 +66,11 @@ def test_json_to_stdout_and_options(capsys):
     rc = main(["simulate", "--cycles", "1", "--json", "-", "--method", "idas", "--rtol", "1e-9",
                "--set", "J_l=1e-3"])
     assert rc == 0
-    out = capsys.readouterr().out
-    d = json.loads(out[out.index("{"):])
+    cap = capsys.readouterr()
+    d = json.loads(cap.out)  # with --json - only the JSON is on stdout
     assert d["params"]["J_l"] == 1e-3
     assert d["solver"]["method"] == "idas" and d["solver"]["rtol"] == 1e-9
-    assert "f_mesh = 620.3" in out
+    assert "f_mesh = 620.3" in cap.err and "f_mesh" not in cap.out.split("{", 1)[0]
 
 
 def test_save_params_and_reload(tmp_path, capsys):
@@ -130,10 +130,9 @@ def test_bad_toml_exit_code_2(tmp_path, capsys, text, needles):
 
 def test_argparse_errors_exit_2(capsys):
     for argv in ([], ["simulate", "--method", "rk4"], ["simulate", "--rtol", "x"], ["nonsense"]):
-        with pytest.raises(SystemExit) as ei:
-            main(argv)
-        assert ei.value.code == 2
-    capsys.readouterr()
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("mgtool: error: ") and err.count("\n") == 1, err  # one line
 
 
 def test_console_script_subprocess(tmp_path):

@@ -24,11 +24,14 @@ def test_smooth_margin_root_by_interpolation():
 
 
 def test_margin_undefined_past_the_critical_value():
+    # value -> nan is the edge of the defined region, never a root (issue 11):
+    # the edge is located and reported with its bracket and no value
     root = 2.653e-3
     f = lambda q: (math.log(root / q)) if q < root else math.nan  # "-" in Table 2
     r = find_zero(f, [1e-4, 1e-3], 5e-5, 1e-2, xtol=1e-6)
-    assert r.converged and r.bracket[0] <= root <= r.bracket[1]
-    assert_allclose(r.value, root, rtol=2e-6)
+    assert not r.converged and r.status == "edge_of_defined_region" and math.isnan(r.value)
+    assert r.bracket[0] <= root <= r.bracket[1]
+    assert_allclose(r.bracket, root, rtol=2e-6)
 
 
 def test_jump_in_the_margin_is_bracketed():
