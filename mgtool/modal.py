@@ -282,6 +282,22 @@ def _equilibrium(model, p, w, t, ks):
                      f"is the load zero or the operating point unstable?")
 
 
+def static_mesh_forces(model, p: ParameterSet, w_ref: float | None = None) -> dict[str, float]:
+    """Static force (N) of every mesh: the torques carried through the train
+    divided by the base radii (e.g. ``T_l / r_b`` at the last mesh).
+
+    Computed at the equilibrium with every mesh stiffness frozen at its mean
+    (:func:`_equilibrium`): the static forces follow from the torque balance
+    alone, so they do not depend on the stiffness, and with frozen
+    stiffness the equilibrium does not depend on the mesh phase."""
+    from .motor import operating_speed
+    w = operating_speed(model, p) if w_ref is None else float(w_ref)
+    ks = mesh_stiffness(model, p, "mean")
+    x, d = _equilibrium(model, p, w, 0.0, ks)
+    y = model.eval_outputs(0.0, x, p, d, w)
+    return {m.name: float(y[f"{m.name}_force"]) for m in model.meshes}
+
+
 def linearise(model, p: ParameterSet, stiffness: str | float = "mean", t: float = 0.0) -> Linearisation:
     """Exact linearisation about the operating point with frozen mesh stiffness.
 
