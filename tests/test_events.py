@@ -89,7 +89,9 @@ def test_guard_and_output_event_times_analytic(rattle_model):
         expect = expect[expect < t_end]
         got = times(kind)
         assert len(got) == len(expect), kind
-        assert_allclose(got, expect, rtol=0, atol=1e-10, err_msg=kind)
+        # measured: <= 2.3e-11 s at the 4th crossing (the integration drift noted
+        # below; the location on the interpolant itself is ~1e-15 s)
+        assert_allclose(got, expect, rtol=0, atol=3e-11, err_msg=kind)
     # the mesh-cycle (phase) guard of the constant stiffness: pinion angle
     # crosses a multiple of the pitch at n * 2 pi / (z Omega) exactly
     phase = np.array([e.t for e in sol.events if e.kind == "constant->constant"])
@@ -222,7 +224,7 @@ def test_event_times_against_brute_force_dense_root_find(J_l):
     for kind, dt in worst.items():
         # measured: ~1e-15 s for the position guards and markers, ~1e-12 s for
         # the flank guards and the force extrema (scipy's own accuracy)
-        assert dt < (1e-12 if kind in marker or kind.startswith("ramp") else 1e-10), (kind, dt)
+        assert dt < (1e-12 if kind in marker or kind.startswith("ramp") else 1e-11), (kind, dt)
 
     # nothing missed: every sign change of the brute-force functions on a fine
     # grid over the analysed period is an mgtool event
@@ -245,4 +247,4 @@ def test_event_times_against_brute_force_dense_root_find(J_l):
         if mode_t.size and np.min(np.abs(mode_t - tt[i])) < 2 * (tt[1] - tt[0]):
             continue  # a slope jump at a kink of k(theta), not a smooth extremum
         tz = brentq(dforce, tt[i], tt[i + 1], xtol=1e-16)
-        assert np.min(np.abs(ext_t - tz)) < 1e-10, tz
+        assert np.min(np.abs(ext_t - tz)) < 1e-11, tz

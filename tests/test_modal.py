@@ -194,7 +194,7 @@ def test_tables_3_and_4(target, table):
         inv = invert_parameter(m, p, target, mode=2, param="J_l", stiffness=spec, points=25)
         assert_allclose(inv.value, paper, rtol=0.015, err_msg=spec)
         f2 = natural_frequency(m, p.replace(J_l=inv.value), 2, spec)
-        assert abs(f2 - target) < 0.1
+        assert abs(f2 - target) < 1e-9, f2 - target
     # the exact time average is not the paper's "mean" (see docs/modal.md)
     inv = invert_parameter(m, p, target, mode=2, stiffness="mean", points=25)
     assert inv.value > 1.02 * table["paper_mean"]
@@ -233,7 +233,7 @@ def test_cli_modal(tmp_path):
     inv = json.loads(out.read_text())["inversion"]
     assert {"single", "mean", "paper_mean", "double"} <= set(inv)
     for key in ("single", "double"):
-        assert_allclose(inv[key]["frequencies"][1], 620.3, atol=0.1)
+        assert_allclose(inv[key]["frequencies"][1], 620.3, rtol=0, atol=1e-9)
     assert_allclose(inv["single"]["value"], 0.03835, rtol=0.015)
 
 

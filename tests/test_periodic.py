@@ -53,8 +53,10 @@ def test_shooting_matches_transient(paper, J_l):
     ss = steady_state(m, p, tol=1e-10, max_periods=300)
     assert ss.periodic
     y_tr = ps.to_section(p, ss.section_state().state(m, m.ratios(p), orb.w_ref), orb.w_ref)
-    # every section coordinate within 1e-8 relative (twists ~1e-5 rad, speeds ~1e2 rad/s)
-    assert np.max(np.abs(y_tr - orb.y) / np.abs(orb.y)) < 1e-8
+    # every section coordinate within 6e-10 relative (twists ~1e-5 rad, speeds
+    # ~1e2 rad/s); docs/periodic.md: 7e-13 .. 4e-10, measured 4.35e-10 at 8.8e-3
+    dev = np.max(np.abs(y_tr - orb.y) / np.abs(orb.y))
+    assert dev < 6e-10, dev
     assert orb.period == pytest.approx(ss.period, rel=1e-9)
     # trivial multiplier of the full monodromy, the rest = Poincare-map multipliers
     fl = orb.floquet
@@ -138,8 +140,8 @@ def test_hill_stability_boundary(rattle, hill_boundary):
     """mgtool's max |mu| crosses 1 at the scipy boundary c* (to 1e-5 relative)."""
     m, ps = rattle
     rho = lambda c: ps.shoot(_hill_params(m, c), transient_cycles=0).floquet.max_modulus - 1.0
-    c_mg = brentq(rho, 0.9 * hill_boundary, 1.1 * hill_boundary, xtol=1e-6 * hill_boundary)
-    assert c_mg == pytest.approx(hill_boundary, rel=1e-5)
+    c_mg = brentq(rho, 0.9 * hill_boundary, 1.1 * hill_boundary, xtol=1e-11 * hill_boundary)
+    assert c_mg == pytest.approx(hill_boundary, rel=5e-8), c_mg / hill_boundary - 1
 
 
 # ------------------------------------------------------------------ impact oscillator
@@ -204,7 +206,13 @@ def test_cli_periodic(tmp_path, capsys):
     out = tmp_path / "orbit.json"
     assert main(["periodic", "--set", "J_l=8.8e-3", "--transient", "0", "--json", str(out)]) == 0
     data = json.loads(out.read_text())
-    assert data["floquet"]["stable"] and data["period"] == pytest.approx(1 / 620.3, rel=1e-3)
+    assert data["floquet"]["stable"]
+    # the period is known to 1e-9 (run-in vs shooting); it differs from the
+    # rigid-train 1/620.3 s by the mean-speed shift of the nonlinear motor law
+    m = load_model("paper_4dof")
+    ss = steady_state(m, m.default_params().replace(J_l=8.8e-3), tol=1e-10)
+    assert data["period"] == pytest.approx(ss.period, rel=1e-9)
+    assert data["period"] == pytest.approx(1 / 620.3, rel=2e-6)
     assert abs(data["floquet"]["trivial"][0][0] - 1) < 1e-7
     assert [e["kind"] for e in data["events_per_period"] if e["saltation"]] == \
         ["mesh:separation", "mesh:contact"]
