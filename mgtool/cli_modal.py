@@ -9,7 +9,10 @@ reports the modes; with ``--target-frequency`` it solves for the value of
 body being mode 1) has that frequency, for each stiffness level.
 
 ``mgtool spectrum`` computes the steady state and the leakage-free line
-spectrum of the mesh force over whole mesh periods.
+spectrum of the mesh force over whole mesh periods; for a train of several
+meshes (or with ``--mesh NAME``) the force of every mesh over whole train
+periods, its lines labelled in orders of every mesh and shaft
+(:func:`mgtool.spectrum.order_spectrum`).
 """
 from __future__ import annotations
 
@@ -40,6 +43,18 @@ SPECTRUM_UNITS = {
     "harmonics.phase": "rad (cosine phase at t_start)", "t_start": "s",
     "classification.*_share": "1 (share of the fluctuation energy, lines up to 64 f_m or --harmonics)",
     "mesh_force.min": "N", "mesh_force.max": "N", "mesh_force.rms": "N",
+}
+
+
+ORDER_SPECTRUM_UNITS = {
+    "train_period.seconds": "s", "train_period.cycles": "1 (tooth passes per train period)",
+    "meshes.*.f_mesh": "Hz", "meshes.*.span": "s", "meshes.*.mean": "N",
+    "meshes.*.mesh_force": "N", "meshes.*.shaft_frequencies": "Hz",
+    "meshes.*.harmonics.frequency": "Hz", "meshes.*.harmonics.amplitude": "N (single-sided)",
+    "meshes.*.lines.frequency": "Hz", "meshes.*.lines.amplitude": "N (single-sided)",
+    "meshes.*.lines.phase": "rad (cosine phase at the start of the span)",
+    "meshes.*.lines.orders": "1 (frequency / mesh or shaft frequency)",
+    "meshes.*.sideband_share": "1 (share of the fluctuation energy off the mesh's own harmonics)",
 }
 
 
@@ -144,6 +159,8 @@ def cmd_spectrum(args):
     from .simulate import steady_state
     from .spectrum import classify, mesh_force_spectrum, plot_spectrum
     model, p, opts = _setup(args)
+    if args.mesh is not None or len(model.meshes) > 1:
+        return _order_spectrum(args, model, p, opts)
     if args.cycles < 1:
         raise ParameterError(f"--cycles {args.cycles} must be >= 1")
     if args.points_per_period < 8:
@@ -187,6 +204,55 @@ def cmd_spectrum(args):
     return 0 if ss.periodic else 1
 
 
+def _order_spectrum(args, model, p, opts):
+    """``mgtool spectrum`` for a train of several meshes (or ``--mesh``): the
+    force of every mesh (or the one named) over whole train periods, lines
+    labelled in orders of every mesh and shaft."""
+    from . import __version__
+    from .motor import operating_speed
+    from .report import write_json
+    from .spectrum import order_spectrum, plot_order_spectra
+    from .train import train_steady_state
+    names = [m.name for m in model.meshes]
+    if args.mesh is not None and args.mesh not in names:
+        raise ParameterError(f"--mesh {args.mesh!r} is not a mesh of model {model.name!r}; meshes: {', '.join(names)}")
+    if args.train_periods < 1:
+        raise ParameterError(f"--train-periods {args.train_periods} must be >= 1")
+    if args.harmonics < 1:
+        raise ParameterError(f"--harmonics {args.harmonics} must be >= 1")
+    tp = model.train_period(p, operating_speed(model, p))
+    print(f"model {model.name}: train period {tp.seconds:.6g} s = "
+          + " = ".join(f"{c} cycles of {n}" for n, c in tp.cycles.items())
+          + (f"; {tp.note}" if tp.note else ""))
+    ss = train_steady_state(model, p, opts, train_periods=args.train_periods)
+    print(f"steady state: {ss.solution.message}")
+    spectra = [order_spectrum(model, ss, n, n_orders=args.harmonics) for n in ([args.mesh] if args.mesh else names)]
+    data = {"mgtool_version": __version__, "model": model.name, "units": ORDER_SPECTRUM_UNITS,
+            "params": dict(p), "param_units": {k: p.specs[k].unit for k in p},
+            "steady_state": {"periodic": ss.periodic, "message": ss.solution.message},
+            "train_period": tp.as_dict(), "meshes": {}}
+    for sp in spectra:
+        summ = ss.summary(sp.mesh)
+        h = sp.harmonics()
+        data["meshes"][sp.mesh] = {
+            "f_mesh": sp.frequency(), "span": sp.span, "train_periods": sp.train_periods,
+            "mean": sp.mean, "mesh_force": {k: summ[k] for k in ("min", "max", "rms")},
+            "separation": summ["separation"], "sideband_share": sp.sideband_share(),
+            "shaft_frequencies": {s: sp.frequency(s) for s in sp.shaft_revolutions},
+            "harmonics": [{"order": n, "frequency": n * sp.frequency(), "amplitude": float(h[n - 1])}
+                          for n in range(1, len(h) + 1)],
+            "lines": sp.lines(args.lines)}
+        print(f"{sp.mesh}: f = {sp.frequency():.6g} Hz, mean {sp.mean:.6g} N, off its harmonics "
+              f"{sp.sideband_share():.3f} of the fluctuation energy; largest lines [N]:")
+        print("  " + "  ".join(f"{ln['label']}: {ln['amplitude']:.4g}" for ln in sp.lines(6)))
+    if args.json:
+        write_json(data, args.json)
+    if args.plot:
+        plot_order_spectra(spectra, args.plot, f"{model.name}: mesh forces over {args.train_periods} train period(s)")
+        print(f"plot written to {args.plot}")
+    return 0 if ss.periodic else 1
+
+
 @register
 def add(sub, common):
     sp = sub.add_parser("modal", help="natural frequencies, damping, mode shapes; parameter for a target frequency")
@@ -216,4 +282,10 @@ def add(sub, common):
                     help="uniform samples per mesh period of the time-domain plot (default 512); "
                          "the lines are exact Fourier integrals")
     sp.add_argument("--harmonics", type=int, default=20, help="harmonics reported (default 20)")
+    sp.add_argument("--mesh", default=None, metavar="NAME",
+                    help="the force of this mesh, in orders of every mesh and shaft over whole train "
+                         "periods (default for a train of several meshes: every mesh)")
+    sp.add_argument("--train-periods", type=int, default=1,
+                    help="train periods analysed for a train of several meshes or --mesh (default 1)")
+    sp.add_argument("--lines", type=int, default=20, help="largest lines listed per mesh (default 20)")
     sp.set_defaults(func=cmd_spectrum)

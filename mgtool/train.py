@@ -1,0 +1,72 @@
+"""Steady state of a multi-stage gear train over whole train periods.
+
+A train of several meshes repeats only over its train period
+(:meth:`mgtool.model.HybridModel.train_period`: 30 cycles of mesh1 = 23 of
+mesh2 for 20:30 then 23:46), while :func:`mgtool.simulate.steady_state`
+takes its Poincare section at every cycle of the first mesh.
+:func:`train_steady_state` asks it to compare sections up to one train
+period apart (``max_period_multiple`` = the section mesh's cycles per train
+period) and to analyse whole train periods, so the means over the analysed
+span are means over the train's own period (mean mesh force = static force,
+the power balance closes) and :func:`mgtool.spectrum.order_spectrum` can
+label its lines.  It only uses options ``steady_state`` has; once the steady
+state takes the train period as its section by itself, this is a thin
+wrapper.
+"""
+from __future__ import annotations
+
+from .errors import MgtoolError
+from .motor import operating_speed
+from .simulate import SolverOptions, SteadyState, steady_state
+
+
+def train_steady_state(model, p, options: SolverOptions = SolverOptions(), *, train_periods: int = 1,
+                       tol: float = 1e-8, max_periods: int | None = None, **kwargs) -> SteadyState:
+    """Steady state analysed over ``train_periods`` whole train periods.
+
+    Parameters
+    ----------
+    model : HybridModel
+        A model with at least one mesh.
+    p : ParameterSet
+    options : SolverOptions
+    train_periods : int
+        Train periods analysed after the run-in (>= 1).
+    tol : float
+        Periodicity tolerance of :func:`mgtool.simulate.steady_state`.
+    max_periods : int, optional
+        Run-in budget in cycles of the section mesh; default 40 train
+        periods, at least 600 cycles.
+    **kwargs
+        Passed on to :func:`mgtool.simulate.steady_state`.
+
+    Returns
+    -------
+    SteadyState
+        Its analysed span holds ``train_periods`` train periods (the motion
+        found periodic after ``k_periodic`` section cycles; a ``k_periodic``
+        that only divides the train period is analysed again over whole
+        train periods from its own section state).
+
+    Raises
+    ------
+    MgtoolError
+        The train period is not rational or longer than
+        :data:`mgtool.model.LONG_TRAIN_CYCLES` cycles of its fastest mesh (the
+        note says so with the numbers); use ``steady_state`` over a chosen
+        number of cycles instead.
+    """
+    if int(train_periods) != train_periods or train_periods < 1:
+        raise ValueError(f"train_periods = {train_periods!r} must be a whole number >= 1")
+    tp = model.train_period(p, operating_speed(model, p))
+    if not tp.rational or tp.too_long:
+        raise MgtoolError(f"model {model.name!r}: {tp.note}")
+    k = tp.section_cycles
+    budget = max(600, 40 * k) if max_periods is None else max_periods
+    ss = steady_state(model, p, options, tol=tol, max_periods=budget, max_period_multiple=max(k, 1),
+                      analyse_periods=int(train_periods), **kwargs)
+    if ss.periodic and ss.k_periodic != k and k % ss.k_periodic == 0:
+        ss = steady_state(model, p, options, tol=tol, max_periods=budget, start=ss.section_state(),
+                          max_period_multiple=ss.k_periodic,
+                          analyse_periods=int(train_periods) * k // ss.k_periodic, **kwargs)
+    return ss
