@@ -1,13 +1,18 @@
 """Sub-commands ``mgtool modal`` and ``mgtool spectrum``.
 
 ``mgtool modal`` linearises the model at the operating point with the mesh
-stiffness frozen (``--stiffness single|mean|paper_mean|double|VALUE``) and
+stiffness frozen (``--stiffness single|mean|paper_mean|double|VALUE``, or
+one level per mesh: ``--stiffness mesh1=single,mesh2=double``; every
+combination of some levels: ``--stiffness-grid single,double``) and
 reports the modes; with ``--target-frequency`` it solves for the value of
 ``--param`` (default ``J_l``) at which mode ``--mode`` (default 2, the rigid
 body being mode 1) has that frequency, for each stiffness level.
 
 ``mgtool spectrum`` computes the steady state and the leakage-free line
-spectrum of the mesh force over whole mesh periods.
+spectrum of the mesh force over whole mesh periods; for a train of several
+meshes (or with ``--mesh NAME``) the force of every mesh over whole train
+periods, its lines labelled in orders of every mesh and shaft
+(:func:`mgtool.spectrum.order_spectrum`).
 """
 from __future__ import annotations
 
@@ -23,6 +28,7 @@ MODAL_UNITS = {
     "modes.shape": "rad / sqrt(kg m^2) (mass-normalised, co-rotating angles of the free bodies)",
     "modes.eigenvalues": "1/s, [real, imaginary] of the state-matrix eigenvalues of the mode",
     "stiffness": "N/m (constant mesh stiffness, per mesh)",
+    "stiffness_by_mesh": "N/m", "stiffness_levels": "N/m (first mesh)", "stiffness_levels_by_mesh": "N/m",
     "matrices.M": "kg m^2", "matrices.C": "N m s/rad", "matrices.K": "N m/rad",
     "operating_point.w_ref": "rad/s",
     "inversion.*.value": "unit of the parameter (param_units)",
@@ -40,8 +46,22 @@ SPECTRUM_UNITS = {
 }
 
 
-def _label(spec):
-    from .modal import parse_stiffness
+ORDER_SPECTRUM_UNITS = {
+    "train_period.seconds": "s", "train_period.cycles": "1 (tooth passes per train period)",
+    "meshes.*.f_mesh": "Hz", "meshes.*.span": "s", "meshes.*.mean": "N",
+    "meshes.*.mesh_force": "N", "meshes.*.shaft_frequencies": "Hz",
+    "meshes.*.harmonics.frequency": "Hz", "meshes.*.harmonics.amplitude": "N (single-sided)",
+    "meshes.*.lines.frequency": "Hz", "meshes.*.lines.amplitude": "N (single-sided)",
+    "meshes.*.lines.phase": "rad (cosine phase at the start of the span)",
+    "meshes.*.lines.orders": "1 (frequency / mesh or shaft frequency)",
+    "meshes.*.sideband_share": "1 (share of the fluctuation energy off the mesh's own harmonics)",
+}
+
+
+def _label(model, spec):
+    from .modal import parse_stiffness, stiffness_label
+    if isinstance(spec, str) and "=" in spec:
+        return stiffness_label(model, spec)
     s = parse_stiffness(spec)
     return s if isinstance(s, str) else "value"
 
@@ -51,6 +71,7 @@ def _modal_dict(model, p, res):
     return {
         "operating_point": {"w_ref": lin.w_ref},
         "stiffness": list(lin.stiffness),
+        "stiffness_by_mesh": {m.name: k for m, k in zip(model.meshes, lin.stiffness)},
         "bodies": list(lin.bodies),
         "modes": [md.as_dict(lin.bodies) for md in res.modes],
         "matrices": {"M": lin.M, "C": lin.C, "K": lin.K},
@@ -58,31 +79,56 @@ def _modal_dict(model, p, res):
     }
 
 
+def _print_modes(model, spec, res):
+    ks = ", ".join(f"{m.name} {k:.6g}" for m, k in zip(model.meshes, res.linearisation.stiffness))
+    print(f"model {model.name}: mesh stiffness {spec}" + (f": {ks} N/m" if ks else ""))
+    for md in res.modes:
+        z = "-" if math.isnan(md.damping_ratio) else f"{md.damping_ratio:.4g}"
+        kind = "  (rigid body)" if md.rigid else ""
+        print(f"  mode {md.number}: f = {md.frequency:.6g} Hz, damped {md.damped_frequency:.6g} Hz, "
+              f"zeta = {z}{kind}")
+
+
 def cmd_modal(args):
     from . import __version__
     from .cli import _setup
-    from .modal import (STIFFNESS_KEYWORDS, invert_parameter, modal_analysis, parse_stiffness,
-                        plot_mode_shapes, stiffness_levels)
+    from .modal import (STIFFNESS_KEYWORDS, invert_parameter, modal_analysis, per_mesh_stiffness,
+                        plot_mode_shapes, stiffness_combinations, stiffness_label, stiffness_levels)
     from .report import write_json
     model, p, _ = _setup(args)
     data = {"mgtool_version": __version__, "model": model.name, "units": MODAL_UNITS,
             "params": dict(p), "param_units": {k: p.specs[k].unit for k in p}}
+    model.check_params(p)
+    if args.stiffness is not None:
+        per_mesh_stiffness(model, args.stiffness)  # bad names or levels: exit 2 before any work
     if model.meshes:
         data["stiffness_levels"] = stiffness_levels(model, p)
-    if args.target_frequency is None:
+        data["stiffness_levels_by_mesh"] = {m.name: stiffness_levels(model, p, j)
+                                            for j, m in enumerate(model.meshes)}
+    if args.stiffness_grid is not None:
+        if args.target_frequency is not None:
+            raise ParameterError("--stiffness-grid and --target-frequency cannot be combined; "
+                                 "give --stiffness NAME=LEVEL,... with --target-frequency")
+        levels = [v.strip() for v in args.stiffness_grid.split(",") if v.strip()]
+        if not levels:
+            raise ParameterError(f"--stiffness-grid {args.stiffness_grid!r}: give levels such as single,double")
+        combos = stiffness_combinations(model, levels)
+        table = []
+        for combo in combos:
+            res = modal_analysis(model, p, combo)
+            _print_modes(model, combo, res)
+            table.append({"stiffness_spec": combo, **_modal_dict(model, p, res)})
+        data["stiffness_grid"] = levels
+        data["combinations"] = table
+    elif args.target_frequency is None:
         spec = "mean" if args.stiffness is None else args.stiffness
-        res = modal_analysis(model, p, parse_stiffness(spec))
-        data["stiffness_spec"] = spec
+        res = modal_analysis(model, p, spec)
+        label = stiffness_label(model, spec) if model.meshes else str(spec)
+        data["stiffness_spec"] = label
         data.update(_modal_dict(model, p, res))
-        ks = ", ".join(f"{k:.6g}" for k in res.linearisation.stiffness)
-        print(f"model {model.name}: mesh stiffness {spec} = {ks} N/m")
-        for md in res.modes:
-            z = "-" if math.isnan(md.damping_ratio) else f"{md.damping_ratio:.4g}"
-            kind = "  (rigid body)" if md.rigid else ""
-            print(f"  mode {md.number}: f = {md.frequency:.6g} Hz, damped {md.damped_frequency:.6g} Hz, "
-                  f"zeta = {z}{kind}")
+        _print_modes(model, label, res)
         if args.plot:
-            plot_mode_shapes(res, args.plot, f"{model.name}: mode shapes, stiffness {spec}")
+            plot_mode_shapes(res, args.plot, f"{model.name}: mode shapes, stiffness {label}")
             print(f"plot written to {args.plot}")
     else:
         specs = STIFFNESS_KEYWORDS if args.stiffness is None else (args.stiffness,)
@@ -91,11 +137,10 @@ def cmd_modal(args):
         unit = p.unit(args.param)
         print(f"model {model.name}: {args.param} for mode {args.mode} at {args.target_frequency:g} Hz")
         for spec in specs:
-            r = invert_parameter(model, p, args.target_frequency, args.mode, args.param,
-                                 parse_stiffness(spec), bounds)
+            r = invert_parameter(model, p, args.target_frequency, args.mode, args.param, spec, bounds)
             q = p.replace(**{args.param: r.value})
-            freqs = modal_analysis(model, q, r.stiffness).frequencies
-            inv[_label(spec)] = {
+            freqs = modal_analysis(model, q, spec).frequencies
+            inv[_label(model, spec)] = {
                 "value": r.value, "roots": list(r.roots), "stiffness": r.stiffness,
                 "frequency": r.frequency, "frequencies": list(freqs), "bounds": list(r.bounds)}
             print(f"  {spec:>10s} (k = {r.stiffness:.6g} N/m): {args.param} = {r.value:.6g} {unit}; "
@@ -114,6 +159,8 @@ def cmd_spectrum(args):
     from .simulate import steady_state
     from .spectrum import classify, mesh_force_spectrum, plot_spectrum
     model, p, opts = _setup(args)
+    if args.mesh is not None or len(model.meshes) > 1:
+        return _order_spectrum(args, model, p, opts)
     if args.cycles < 1:
         raise ParameterError(f"--cycles {args.cycles} must be >= 1")
     if args.points_per_period < 8:
@@ -157,13 +204,67 @@ def cmd_spectrum(args):
     return 0 if ss.periodic else 1
 
 
+def _order_spectrum(args, model, p, opts):
+    """``mgtool spectrum`` for a train of several meshes (or ``--mesh``): the
+    force of every mesh (or the one named) over whole train periods, lines
+    labelled in orders of every mesh and shaft."""
+    from . import __version__
+    from .motor import operating_speed
+    from .report import write_json
+    from .spectrum import order_spectrum, plot_order_spectra
+    from .train import train_steady_state
+    names = [m.name for m in model.meshes]
+    if args.mesh is not None and args.mesh not in names:
+        raise ParameterError(f"--mesh {args.mesh!r} is not a mesh of model {model.name!r}; meshes: {', '.join(names)}")
+    if args.train_periods < 1:
+        raise ParameterError(f"--train-periods {args.train_periods} must be >= 1")
+    if args.harmonics < 1:
+        raise ParameterError(f"--harmonics {args.harmonics} must be >= 1")
+    tp = model.train_period(p, operating_speed(model, p))
+    print(f"model {model.name}: train period {tp.seconds:.6g} s = "
+          + " = ".join(f"{c} cycles of {n}" for n, c in tp.cycles.items())
+          + (f"; {tp.note}" if tp.note else ""))
+    ss = train_steady_state(model, p, opts, train_periods=args.train_periods)
+    print(f"steady state: {ss.solution.message}")
+    spectra = [order_spectrum(model, ss, n, n_orders=args.harmonics) for n in ([args.mesh] if args.mesh else names)]
+    data = {"mgtool_version": __version__, "model": model.name, "units": ORDER_SPECTRUM_UNITS,
+            "params": dict(p), "param_units": {k: p.specs[k].unit for k in p},
+            "steady_state": {"periodic": ss.periodic, "message": ss.solution.message},
+            "train_period": tp.as_dict(), "meshes": {}}
+    for sp in spectra:
+        summ = ss.summary(sp.mesh)
+        h = sp.harmonics()
+        data["meshes"][sp.mesh] = {
+            "f_mesh": sp.frequency(), "span": sp.span, "train_periods": sp.train_periods,
+            "mean": sp.mean, "mesh_force": {k: summ[k] for k in ("min", "max", "rms")},
+            "separation": summ["separation"], "sideband_share": sp.sideband_share(),
+            "shaft_frequencies": {s: sp.frequency(s) for s in sp.shaft_revolutions},
+            "harmonics": [{"order": n, "frequency": n * sp.frequency(), "amplitude": float(h[n - 1])}
+                          for n in range(1, len(h) + 1)],
+            "lines": sp.lines(args.lines)}
+        print(f"{sp.mesh}: f = {sp.frequency():.6g} Hz, mean {sp.mean:.6g} N, off its harmonics "
+              f"{sp.sideband_share():.3f} of the fluctuation energy; largest lines [N]:")
+        print("  " + "  ".join(f"{ln['label']}: {ln['amplitude']:.4g}" for ln in sp.lines(6)))
+    if args.json:
+        write_json(data, args.json)
+    if args.plot:
+        plot_order_spectra(spectra, args.plot, f"{model.name}: mesh forces over {args.train_periods} train period(s)")
+        print(f"plot written to {args.plot}")
+    return 0 if ss.periodic else 1
+
+
 @register
 def add(sub, common):
     sp = sub.add_parser("modal", help="natural frequencies, damping, mode shapes; parameter for a target frequency")
     common(sp)
     sp.add_argument("--stiffness", default=None,
                     help="mesh stiffness: single, mean (exact average, the default), paper_mean, double, "
-                         "or a value in N/m; with --target-frequency default all four keywords")
+                         "or a value in N/m, for every mesh; or one per mesh as NAME=LEVEL,NAME=LEVEL "
+                         "(e.g. mesh1=single,mesh2=double; meshes not named take mean); "
+                         "with --target-frequency default all four keywords")
+    sp.add_argument("--stiffness-grid", default=None, metavar="LEVEL,LEVEL",
+                    help="modes for every combination of these levels over the meshes "
+                         "(e.g. single,double: 4 combinations for two meshes)")
     sp.add_argument("--plot", metavar="PATH.png", help="mode-shape plot")
     sp.add_argument("--target-frequency", type=float, metavar="HZ",
                     help="solve for --param such that mode --mode has this frequency")
@@ -181,4 +282,10 @@ def add(sub, common):
                     help="uniform samples per mesh period of the time-domain plot (default 512); "
                          "the lines are exact Fourier integrals")
     sp.add_argument("--harmonics", type=int, default=20, help="harmonics reported (default 20)")
+    sp.add_argument("--mesh", default=None, metavar="NAME",
+                    help="the force of this mesh, in orders of every mesh and shaft over whole train "
+                         "periods (default for a train of several meshes: every mesh)")
+    sp.add_argument("--train-periods", type=int, default=1,
+                    help="train periods analysed for a train of several meshes or --mesh (default 1)")
+    sp.add_argument("--lines", type=int, default=20, help="largest lines listed per mesh (default 20)")
     sp.set_defaults(func=cmd_spectrum)
