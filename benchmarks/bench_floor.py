@@ -53,9 +53,10 @@ from mgtool.steady import mode_from_state, steady_simulator, steady_state
 class Floor:
     """One mesh period by raw CVODES, one call, same RHS and tolerances."""
 
-    def __init__(self, model, p, options: SolverOptions):
+    def __init__(self, model, p, options: SolverOptions, cycles=None):
         ss = steady_state(model, p, options)
-        self.x0, self.T = ss.solution.x[0], ss.period
+        # one mesh period (of the first mesh; a train section spans several)
+        self.x0, self.T = ss.solution.x[0], ss.period / ss.section_cycles
         t, x = model._t, model._x
         f = model.f_ode(t, x, model._p, mode_from_state(model), model._w)
         n = model.nx // 2
@@ -132,6 +133,16 @@ def main(argv=None):
     p = base.replace(J_l=3e-4)
     an.margins(p)
     figure("margins, cold, J_l = 3e-4", 3e-4, lambda: an.margins(p), 8)
+    # a two-stage reducer: its section is the train's period (30 cycles of mesh 1)
+    m2 = load_model("two_stage_reducer")
+    p2 = m2.default_params()
+    sim2 = steady_simulator(m2, opts)
+    steady_state(m2, p2, opts, simulator=sim2)
+    floors["two_stage"] = Floor(m2, p2, opts, cycles=1)
+    floors["two_stage"].measure(3 * args.repeat)
+    ss2 = figure("cold steady state, two-stage reducer (train period: 30 + 23 cycles)", "two_stage",
+                 lambda: steady_state(m2, p2, opts, simulator=sim2), 400)
+    print(f"  two-stage: {ss2.method}; {ss2.method_note}")
     if args.sweep:
         from mgtool.sweep import Study, parse_axis, run_sweep
         study = Study("paper_4dof", {}, (parse_axis("J_l=geom:5e-5:5e-2:400"),), compute=("steady", "margins"))

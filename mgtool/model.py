@@ -923,8 +923,18 @@ class HybridModel:
         return self._fn("extra", ca.vertcat(*exprs.values()))
 
     def value(self, expr, p: ParameterSet) -> float:
-        """Numeric value of a parameter expression (e.g. a mesh's tooth number)."""
-        return float(ca.evalf(ca.substitute(ca.SX(expr), self._p, ca.DM(p.vector()))))
+        """Numeric value of a parameter expression (e.g. a mesh's tooth number).
+
+        The expression is compiled once (cached by identity: the model's own
+        expressions live as long as the model), so a call costs ~10 us, not
+        a symbolic substitution."""
+        if not isinstance(expr, ca.SX):
+            return float(ca.evalf(ca.substitute(ca.SX(expr), self._p, ca.DM(p.vector()))))
+        cache = self.__dict__.setdefault("_value_fns", {})
+        hit = cache.get(id(expr))
+        if hit is None or hit[0] is not expr:
+            hit = cache[id(expr)] = (expr, ca.Function("value", [self._p], [ca.SX(expr)]))
+        return float(hit[1](p.vector()))
 
     def mesh_frequency(self, p: ParameterSet, w_ref: float, mesh: int = 0) -> float:
         """Tooth-pass frequency (Hz) of a mesh at reference speed ``w_ref``."""

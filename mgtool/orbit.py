@@ -29,32 +29,64 @@ def self_intersections(x: np.ndarray, y: np.ndarray, closed: bool = True, scale=
     P = P[keep]
     a, b = P[:-1], P[1:]
     n = len(a)
-    out = []
-    # bounding-box prefilter, then exact orientation tests, block by block
+    if n < 3:
+        return np.zeros((0, 2))
+    i, j = _candidate_pairs(a, b)
+    # adjacent segments share a vertex; so do the last and the first of a closed curve
+    ok = (j >= i + 2) & ~(closed & (i == 0) & (j == n - 1))
+    i, j = i[ok], j[ok]
+    p, r = a[i], b[i] - a[i]
+    q, s_ = a[j], b[j] - a[j]
+    rxs = r[:, 0] * s_[:, 1] - r[:, 1] * s_[:, 0]
+    qp = q - p
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (qp[:, 0] * s_[:, 1] - qp[:, 1] * s_[:, 0]) / rxs
+        u = (qp[:, 0] * r[:, 1] - qp[:, 1] * r[:, 0]) / rxs
+    hit = (rxs != 0) & (t >= 0) & (t < 1) & (u >= 0) & (u < 1)
+    order = np.lexsort((j[hit], i[hit]))
+    pt = (p[hit] + t[hit, None] * r[hit])[order]
+    return np.column_stack([pt[:, 0] * sx, pt[:, 1] * sy]).reshape(-1, 2)
+
+
+def _candidate_pairs(a, b):
+    """Pairs ``i < j`` of segments whose bounding boxes may overlap: the
+    segments are hashed into a uniform grid of cells at least as large as
+    the largest segment, so each lies in at most 2 x 2 cells and only
+    segments sharing a cell are compared (vectorised; near linear in the
+    number of segments for an orbit)."""
     lo, hi = np.minimum(a, b), np.maximum(a, b)
-    for i in range(n - 2):
-        j = np.arange(i + 2, n)
-        if closed and i == 0:
-            j = j[j != n - 1]
-        if j.size == 0:
-            continue
-        m = ((lo[j, 0] <= hi[i, 0]) & (hi[j, 0] >= lo[i, 0]) &
-             (lo[j, 1] <= hi[i, 1]) & (hi[j, 1] >= lo[i, 1]))
-        j = j[m]
-        if j.size == 0:
-            continue
-        p, r = a[i], b[i] - a[i]
-        q, s = a[j], b[j] - a[j]
-        rxs = r[0] * s[:, 1] - r[1] * s[:, 0]
-        qp = q - p
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = (qp[:, 0] * s[:, 1] - qp[:, 1] * s[:, 0]) / rxs
-            u = (qp[:, 0] * r[1] - qp[:, 1] * r[0]) / rxs
-        hit = (rxs != 0) & (t >= 0) & (t < 1) & (u >= 0) & (u < 1)
-        for tt in t[hit]:
-            pt = p + tt * r
-            out.append((pt[0] * sx, pt[1] * sy))
-    return np.array(out).reshape(-1, 2)
+    n = len(a)
+    span = np.max(hi, axis=0) - np.min(lo, axis=0)
+    ext = np.max(hi - lo, axis=0)
+    cell = np.maximum(np.maximum(ext, span / max(int(np.sqrt(n)), 1)), 1e-12)
+    c0 = np.floor((lo - np.min(lo, axis=0)) / cell).astype(np.int64)
+    c1 = np.floor((hi - np.min(lo, axis=0)) / cell).astype(np.int64)
+    ncol = int(np.max(c1[:, 1])) + 2
+    segs, cells = [], []
+    for dx in (0, 1):
+        for dy in (0, 1):
+            m = (c0[:, 0] + dx <= c1[:, 0]) & (c0[:, 1] + dy <= c1[:, 1])
+            idx = np.flatnonzero(m)
+            segs.append(idx)
+            cells.append((c0[idx, 0] + dx) * ncol + c0[idx, 1] + dy)
+    segs, cells = np.concatenate(segs), np.concatenate(cells)
+    order = np.lexsort((segs, cells))
+    segs, cells = segs[order], cells[order]
+    starts = np.flatnonzero(np.r_[True, cells[1:] != cells[:-1]])
+    counts = np.diff(np.r_[starts, len(cells)])
+    I, J = [], []
+    for k in np.unique(counts[counts > 1]):
+        st = starts[counts == k]
+        grid = segs[st[:, None] + np.arange(k)[None, :]]  # (cells with k segments, k)
+        ii, jj = np.triu_indices(k, 1)
+        I.append(grid[:, ii].ravel()); J.append(grid[:, jj].ravel())
+    if not I:
+        return np.zeros(0, int), np.zeros(0, int)
+    I, J = np.concatenate(I), np.concatenate(J)
+    lo_i, hi_i, lo_j, hi_j = lo[I], hi[I], lo[J], hi[J]
+    box = np.all((lo_j <= hi_i) & (hi_j >= lo_i), axis=1)
+    key = np.unique(I[box].astype(np.int64) * n + J[box])  # a pair may share two cells
+    return key // n, key % n
 
 
 def count_by_part(points: np.ndarray, split: float) -> tuple[int, int]:

@@ -609,7 +609,7 @@ def _analyse(model, p, w, sim, coords, y, ncyc, analyse_periods, tol, options, n
         x0 = coords.to_state(y, w)
         d0 = model.initial_mode(x0, p, 0.0, w)
         try:
-            run = sim.run(p, x0, 0.0, d0, w, sections=analyse_periods * ncyc, record=True, log_outputs=True)
+            run = sim.run(p, x0, 0.0, d0, w, sections=ncyc, record=True, log_outputs=True)
         except SolverError:
             return None
         secs = run[4]
@@ -619,11 +619,46 @@ def _analyse(model, p, w, sim, coords, y, ncyc, analyse_periods, tol, options, n
         scale = np.maximum(np.ptp(np.asarray(run[1]) @ coords.R.T, axis=0), coords.floor(options))
         mismatch = _scaled(y1 - y, scale)
         if mismatch < tol:
-            return run, mismatch, chord
+            return periodic_extension(run, analyse_periods), mismatch, chord
         if chord >= max_chord:
             return None
         y = y + np.linalg.solve(nres.B, -(y1 - y))
         chord += 1
+
+
+def periodic_extension(run, copies: int):
+    """A run of one period repeated ``copies`` times (the periodic extension).
+
+    ``run`` is ``(t, x, d, events, sections)`` of :meth:`Simulator.run` over
+    exactly one period, verified periodic.  Copy ``c`` is shifted by ``c``
+    times the period in time and by ``c`` times the change of the state over
+    the period (the rigid rotation of the co-rotating frame, and the
+    periodicity residual, so the copies join continuously), tooth indices by
+    the tooth passes of the period.  Every event of a copy is the located
+    event of the first period, shifted: analysing several periods of a
+    periodic orbit costs one."""
+    if copies <= 1:
+        return run
+    ts, xs, ds, ev, secs = run
+    T = ts[-1] - ts[0]
+    dx = xs[-1] - xs[0]
+    dd = np.zeros_like(ds[0])
+    dd[0::ND] = ds[-1][0::ND] - ds[0][0::ND]  # tooth indices; phases and contacts repeat
+    T_all, X_all, D_all, E_all, S_all = [ts], [xs], [ds], list(ev), list(secs)
+    t0 = ts[0]
+    for c in range(1, copies):
+        T_all.append(ts[1:] + c * T)
+        X_all.append(xs[1:] + c * dx)
+        D_all.append(ds[1:] + c * dd)
+        for e in ev:
+            if e.t > t0:
+                da = tuple(np.asarray(e.d_after, float) + c * dd[:len(e.d_after)]) if e.d_after else ()
+                E_all.append(type(e)(e.t + c * T, e.kind, e.x + c * dx, e.mode, e.direction, e.guard, da))
+        S_all += [(t + c * T, x + c * dx, q) for t, x, q in secs]
+    for e in E_all:
+        e.x.setflags(write=False)
+    E_all.sort(key=lambda e: e.t)
+    return np.concatenate(T_all), np.concatenate(X_all), np.concatenate(D_all), E_all, S_all
 
 
 def _run_in(model, p, w, sim, coords, x0, tol, max_periods, min_periods, max_period_multiple,

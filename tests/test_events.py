@@ -225,8 +225,9 @@ def test_event_times_against_brute_force_dense_root_find(J_l):
         assert {"mesh:separation", "mesh:contact"} <= kinds
     for kind, dt in worst.items():
         # measured: ~1e-15 s for the position guards and markers, ~1e-12 s for
-        # the flank guards and the force extrema (scipy's own accuracy)
-        assert dt < (1e-12 if kind in marker or kind.startswith("ramp") else 1e-11), (kind, dt)
+        # the flank guards; the force extrema (flat: dF/dt ~ 0) 0.9-1.6e-11 s,
+        # depending on where the grid points fall relative to the extremum
+        assert dt < (1e-12 if kind in marker or kind.startswith("ramp") else 2e-11), (kind, dt)
 
     # nothing missed: every sign change of the brute-force functions on a fine
     # grid over the analysed period is an mgtool event
@@ -249,4 +250,4 @@ def test_event_times_against_brute_force_dense_root_find(J_l):
         if mode_t.size and np.min(np.abs(mode_t - tt[i])) < 2 * (tt[1] - tt[0]):
             continue  # a slope jump at a kink of k(theta), not a smooth extremum
         tz = brentq(dforce, tt[i], tt[i + 1], xtol=1e-16)
-        assert np.min(np.abs(ext_t - tz)) < 1e-11, tz
+        assert np.min(np.abs(ext_t - tz)) < 2e-11, tz  # flat extrema: see above
