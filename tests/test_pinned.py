@@ -175,3 +175,76 @@ def test_pinned_file_records_its_commit():
     assert PINNED["made_by"] == "tests/data/make_pinned.py"
     json.dumps(PINNED, allow_nan=False)
     assert np.isfinite(PINNED["critical"]["A"]["value"])
+
+
+# ------------------------------------------------------------------ figures printed in docs/margins.md, README.md
+PAPER_TABLE2 = {  # J_l: (eta_A, eta_B, eta_C, eta_D) of the paper where given
+    5e-5: (0.9977, 1.0, 0.9999, 1.0), 3e-4: (0.7674, 0.9983, 0.9721, 0.9998),
+    5e-4: (0.3520, 0.9863, 0.9020, 0.9977), 1.443e-3: (None, 0.7218, 0.4789, 0.9533),
+    2.214e-3: (None, 0.2349, 0.1785, 0.8784), 2.738e-3: (None, None, 0.0756, 0.8117)}
+PAPER_CRITICAL = {"A": 6.605e-4, "B": 2.653e-3, "C": 3.622e-3, "D": 1.52e-2}
+
+
+def test_readme_claims_against_the_paper_follow_from_the_pins():
+    """README: Table 2 margins match the paper to 0.1-3 % where the points are
+    well inside their windows (eta_A, eta_C at J_l <= 5e-4, except eta_A -8 %
+    at 3e-4; eta_B, eta_D at 1.4e-3..2.7e-3); the critical values differ by
+    +67 %, -15 %, +143 %, -60 %."""
+    rows = PINNED["table2"]
+    for J, paper in PAPER_TABLE2.items():
+        for k, ref in zip("ABCD", paper):
+            inside = (k in "AC" and J <= 5e-4) or (k in "BD" and 1.4e-3 <= J <= 2.8e-3)
+            if ref is None or not inside or k not in rows[f"{J:.4g}"]:
+                continue
+            dev = abs(rows[f"{J:.4g}"][k]["eta"] / ref - 1)
+            assert dev < (0.085 if (k, J) == ("A", 3e-4) else 0.03), (J, k, dev)
+    quoted = {"A": 66.6, "B": -14.6, "C": 142.7, "D": -60.4}  # docs/margins.md, section 5 (%)
+    for k, pct in quoted.items():
+        got = 100 * (PINNED["critical"][k]["value"] / PAPER_CRITICAL[k] - 1)
+        assert abs(got - pct) < 0.05, (k, got)
+
+
+def test_fig7_figures_at_3e4(analysis):
+    """docs/margins.md, Fig. 7 at J_l = 3e-4: four extrema enter the
+    single-pair fit, decay 9194 1/s, rms log residual 0.0098 (both windows);
+    C 368.5 us and A 133.1 us before K."""
+    mg, _ = analysis.margins(analysis.model.default_params().replace(J_l=3e-4))
+    fit = mg.fits["single"]
+    assert len(fit.points) == 4 and round(fit.decay) == 9194
+    assert round(fit.residual, 4) == 0.0098 and round(mg.fits["double"].residual, 4) == 0.0098
+    assert round(mg.lead["C"] * 1e6, 1) == 368.5 and round(mg.lead["A"] * 1e6, 1) == 133.1
+
+
+def test_implied_decay_table_at_2214e3(analysis):
+    """docs/margins.md, section 3: at J_l = 2.214e-3 the paper's eta_D, eta_B
+    with our lead times imply decays 4608 and 4542 1/s (computed now: 4608.0
+    and 4539.8, 0.05 % below the printed figure); our fit gives 4593."""
+    mg, _ = analysis.margins(analysis.model.default_params().replace(J_l=2.214e-3))
+    implied = {k: -math.log(1 - eta) / mg.lead[k] for k, eta in (("D", 0.8784), ("B", 0.2349))}
+    assert round(implied["D"]) == 4608 and implied["B"] == pytest.approx(4542, rel=1e-3)
+    assert round(mg.fits["double"].decay) == 4593
+
+
+def test_foci_of_the_phase_plane(analysis):
+    """docs/margins.md, section 1: O1 (k_min) at 1157-1158 urad, O2 (k_max) at
+    1119-1121 urad; true from J_l = 3e-4 up (1158.15 at 3e-2; at 5e-5 O1 is at
+    1156.4 urad, outside the printed range)."""
+    from mgtool.motor import operating_speed
+    from mgtool.simulate import static_equilibrium
+    m = analysis.model
+    for J in (3e-4, 3e-2):
+        p = m.default_params().replace(J_l=J)
+        w = operating_speed(m, p)
+        foc = []
+        for k in (p["k_min"], p["k_max"]):
+            x, d = static_equilibrium(m, p, w, mesh_stiffness=k, return_mode=True)
+            foc.append(float(np.array(analysis.f_red(0.0, x, p.vector(), d, w))[0, 0]) * 1e6)
+        assert 1157 <= foc[0] <= 1158.2 and 1119 <= foc[1] <= 1121, (J, foc)
+
+
+@pytest.mark.parametrize("J, docs", [(5e-5, 0.359), (3e-2, 0.592)])
+def test_floquet_range_ends(J, docs):
+    """README / docs/periodic.md: max |mu| rises from 0.359 (J_l = 5e-5) to 0.592 (3e-2)."""
+    model = load_model("paper_4dof")
+    mu = PeriodicSolver(model).shoot(model.default_params().replace(J_l=J)).floquet.max_modulus
+    assert round(mu, 3) == docs, mu
