@@ -192,9 +192,9 @@ def load_model(spec: str = DEFAULT_MODEL, **options):
     if undeclared and not any(p.kind is p.VAR_KEYWORD
                               for p in inspect.signature(mod.build).parameters.values()):
         raise ModelError(
-            f"model {spec!r} does not declare the build option(s) {', '.join(undeclared)} "
-            f"(declared: {', '.join(declared) or 'none'}); a command option that needs it "
-            f"(e.g. --marker: marker_position) works only with a model whose build() accepts it")
+            f"model {spec!r} does not accept the build option(s) {', '.join(undeclared)}: its "
+            f"build() declares {', '.join(declared) or 'no options'}; a command option that "
+            f"needs one (--marker needs marker_position) works only with a model declaring it")
     src = inspect.getsourcefile(mod.build)
     files = {str(Path(f).resolve()) for f in (src, getattr(mod, "__file__", None)) if f}
     try:

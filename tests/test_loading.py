@@ -95,7 +95,7 @@ def test_build_options_declared_by_signature_and_table(tmp_path):
                                                             body="return b.build()")
                           + "\nBUILD_OPTIONS = {'scale': 'stiffness scale (1)'}\n")
     assert build_options(declared) == {"scale": 1.0}
-    with pytest.raises(ModelError, match=r"does not declare the build option\(s\) debug \(declared: scale\)"):
+    with pytest.raises(ModelError, match=r"does not accept the build option\(s\) debug: its build\(\) declares scale"):
         load_model(declared, debug=True)
     bad = model_file(tmp_path, "b.py", text=textwrap.dedent(GOOD).format(
         extra="", signature="", body="return b.build()") + "\nBUILD_OPTIONS = {'scale': ''}\n")
@@ -104,8 +104,8 @@ def test_build_options_declared_by_signature_and_table(tmp_path):
 
 
 def test_undeclared_option_is_a_clear_error():
-    with pytest.raises(ModelError, match=r"model 'gear_rattle_1dof' does not declare the build "
-                                         r"option\(s\) marker_position \(declared: none\)"):
+    with pytest.raises(ModelError, match=r"model 'gear_rattle_1dof' does not accept the build "
+                                         r"option\(s\) marker_position: its build\(\) declares no options"):
         load_model(RATTLE, marker_position=0.3)
 
 
@@ -113,7 +113,7 @@ def test_cli_marker_on_a_model_without_the_option(capsys):
     code = main(["margins", "--model", RATTLE, "--marker", "0.3"])
     err = capsys.readouterr().err
     assert code == 2
-    assert "does not declare the build option(s) marker_position" in err
+    assert "does not accept the build option(s) marker_position" in err
 
 
 # ------------------------------------------------------------------ unused parameters
