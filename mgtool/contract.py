@@ -20,6 +20,7 @@ Examples
 from __future__ import annotations
 
 import warnings
+import weakref
 from typing import Iterable
 
 import casadi as ca
@@ -48,7 +49,12 @@ def used_parameters(model) -> dict[str, bool]:
     -----
     The dependence is structural (``casadi.which_depends``): a parameter
     multiplied by zero or switched off by an ``if_else`` still counts as used.
+    Computed once per model.
     """
+    try:
+        return dict(_USED[model])
+    except (KeyError, TypeError):
+        pass
     names = [s.name for s in model.parameters]
     used = [False] * len(names)
     for f in (model.f_ode, model.f_guard, model.f_out):
@@ -65,7 +71,15 @@ def used_parameters(model) -> dict[str, bool]:
     for i, n in enumerate(names):
         if not used[i]:
             used[i] = any(ca.depends_on(e, P[n]) for e in exprs)
-    return dict(zip(names, used))
+    result = dict(zip(names, used))
+    try:
+        _USED[model] = result
+    except TypeError:  # not weak-referenceable: no cache
+        pass
+    return dict(result)
+
+
+_USED: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 
 def unused_parameters(model) -> list[str]:

@@ -642,6 +642,12 @@ def as_params(model, values: ParameterSet | Mapping[str, object] | None = None, 
         Checked against the model's table (``values`` itself when it
         already was and no change is asked).
 
+    Warns
+    -----
+    UnusedParameterWarning
+        For a name given in a mapping or in ``changes`` that no equation
+        of a built model uses (:mod:`mgtool.contract`).
+
     Examples
     --------
     >>> from mgtool.models.paper_4dof import PARAMETERS
@@ -671,11 +677,16 @@ def as_params(model, values: ParameterSet | Mapping[str, object] | None = None, 
     else:
         raise ParameterError(f"parameters{of} must be a ParameterSet or a mapping name -> value, "
                              f"got {type(values).__name__}")
+    given = [n for n in vals if not isinstance(values, ParameterSet)] + list(changes)
     vals.update(changes)
     unknown = [n for n in vals if n not in table.names]
     if unknown:
         raise ParameterError(_unknown_message(unknown, table.names) + (f" ({of.strip()})" if of else ""))
-    return ParameterSet(table, vals)
+    out = ParameterSet(table, vals)
+    if given and hasattr(model, "f_ode"):  # a built model: say if a value set has no effect
+        from .contract import warn_unused
+        warn_unused(model, dict.fromkeys(given), source="parameter(s)")
+    return out
 
 
 def parse_assignments(items: Iterable[str], specs: Iterable[Parameter] | None = None

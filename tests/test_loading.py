@@ -162,3 +162,14 @@ def test_operating_speed_accepts_a_mapping():
         operating_speed(m, m.default_params().replace(T_l=20.0)), rel=1e-15)
     with pytest.raises(ParameterError, match=r"unknown parameter 'T_ll' \(did you mean 'T_l'\?\)"):
         operating_speed(m, {"T_ll": 20.0})
+
+
+def test_as_params_warns_for_an_unused_name(tmp_path):
+    from mgtool.params import as_params
+    path = model_file(tmp_path, extra=', Parameter("k_old", "N/m", 1e8)')
+    with pytest.warns(UnusedParameterWarning):
+        model = load_model(path)
+    with pytest.warns(UnusedParameterWarning, match=r"parameter\(s\) k_old: model 'pair'"):
+        p = as_params(model, {"k_old": 2e8, "J": 2e-4})
+    assert p["k_old"] == 2e8  # accepted, but said to have no effect
+    assert as_params(model, p)["J"] == 2e-4  # a whole set: nothing was "set", no warning

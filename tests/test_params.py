@@ -376,3 +376,27 @@ def test_as_params_mapping_set_and_errors(model, p0):
     msg = str(ei.value)
     assert "another model" in msg and "not parameters of model 'paper_4dof': Omega, T_drag" in msg
     assert "missing: J_m, J_1" in msg
+
+
+# ------------------------------------------------------------------ through the CLI
+@pytest.mark.parametrize("args,needles", [
+    (["--set", "J_l=3 kg m"], ["'J_l'", "'3 kg m'", "kg * m", "SI unit kg m^2"]),
+    (["--set", "k_min=3e8"], ["k_min = 3e+08 N/m", "violate the constraint k_min <= k_max"]),
+    (["--set", "T_l=20 N"], ["'T_l'", "incompatible", "SI unit N m"]),
+])
+def test_cli_units_and_constraints_are_exit_2(capsys, args, needles):
+    from mgtool.cli import main
+    assert main(["simulate", *args]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    for n in needles:
+        assert n in err, (n, err)
+
+
+def test_cli_keys_above_params_table_are_exit_2(tmp_path, capsys):
+    from mgtool.cli import main
+    f = tmp_path / "p.toml"
+    f.write_text("J_l = 1e-3\n[params]\nT_l = 20.0\n")
+    assert main(["simulate", "--params", str(f)]) == 2
+    err = capsys.readouterr().err
+    assert str(f) in err and "above the [params] table" in err
