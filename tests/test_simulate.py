@@ -89,8 +89,16 @@ def test_steady_mesh_force_matches_scipy(model, J_l):
         assert_allclose(s["min"], mn, rtol=0, atol=1e-3 * span)
     else:
         assert_allclose(s["min"], mn, rtol=1e-3)
-    # tighter than the issue asks, still far above what was measured
-    assert abs(s["max"] - mx) < 1e-5 * span and abs(s["min"] - mn) < 1e-5 * span
+    # README: "within 1e-6 relative" (the minimum on the force range where the
+    # teeth separate and it is near zero).  The scipy mean here is a 4000-point
+    # grid mean of a force with jumps at a separation (3.8e-6 off at 7.5e-3);
+    # the quadrature mean of test_reference_independent.py agrees to 6e-11
+    assert abs(s["max"] / mx - 1) < 1e-6, (s["max"], mx)
+    assert abs(s["mean"] / mean - 1) < (1e-5 if s["separation"] else 1e-6), (s["mean"], mean)
+    if s["separation"]:
+        assert abs(s["min"] - mn) < 1e-6 * span, (s["min"], mn)
+    else:
+        assert abs(s["min"] / mn - 1) < 1e-6, (s["min"], mn)
 
 
 def test_separation_only_where_expected(model):
