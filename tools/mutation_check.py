@@ -68,8 +68,9 @@ TARGETS = {
     "mgtool/sweep.py": (
         ("Study.point_values", "Study.shape", "compute_point", "_margins", "assemble", "parse_axis",
          "sample_points", "parse_range", "read_points", "_floats", "_var_table"),
-        ["tests/test_sweep_values.py", "tests/test_sweep.py", "-k", "not kill_midway and not dask",
-         "tests/test_cli_success.py"]),
+        ["tests/test_sweep_values.py", "tests/test_cli_success.py::test_sweep_points_file_with_spectrum_and_floquet",
+         "tests/test_cli_success.py::test_sweep_sample_with_plot", "tests/test_sweep.py",
+         "-k", "not kill_midway and not dask"]),
 }
 
 #: the four mutations of issue 13: (module, original text, mutated text)
