@@ -248,3 +248,16 @@ def test_floquet_range_ends(J, docs):
     model = load_model("paper_4dof")
     mu = PeriodicSolver(model).shoot(model.default_params().replace(J_l=J)).floquet.max_modulus
     assert round(mu, 3) == docs, mu
+
+
+@pytest.mark.slow
+def test_convergence_figure(critical):
+    """docs/margins.md, Convergence: with rtol/atol and the periodicity
+    tolerance halved the critical values change by at most 9.6e-9 relative
+    (tests/data/make_pinned.py measured 2.2e-9, 4.5e-10, 9.6e-9, 3.4e-10)."""
+    from mgtool.simulate import SolverOptions
+    s = PINNED["settings"]["critical"]
+    half = critical_values(lo=s["lo"], hi=s["hi"], scan_points=s["scan_points"], xtol=s["xtol"],
+                           tol=s["steady_tol"] / 2, options=SolverOptions(rtol=5e-11, atol=5e-11))
+    for k in "ABCD":
+        assert abs(half.values[k].value / critical.values[k].value - 1) < 1.2e-8, k
