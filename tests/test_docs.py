@@ -33,14 +33,8 @@ def test_sphinx_build_without_warnings(tmp_path):
     assert r.returncode == 0, r.stderr[-4000:]
     html = (tmp_path / "html" / "api" / "motor.html").read_text()
     assert "induction_motor" in html and "MOTOR_PARAMETERS" in html
-    assert (tmp_path / "html" / "tutorial.html").is_file()
-
-
-def test_every_doc_page_is_in_the_toctree():
-    index = (DOCS / "index.md").read_text()
-    for page in DOCS.glob("*.md"):
-        if page.stem != "index":
-            assert re.search(rf"^{page.stem}$", index, flags=re.M), f"{page.name} not in docs/index.md"
+    for page in DOCS.glob("*.md"):  # every page is built (the index's toctree globs them)
+        assert (tmp_path / "html" / f"{page.stem}.html").is_file(), page.name
 
 
 @pytest.mark.parametrize("name", api_modules())
