@@ -688,7 +688,7 @@ def plot_order_spectra(spectra, path, title: str | None = None, n_orders: int = 
         ax1.vlines(f, 0, a, lw=1.0, color="C1")
         shown = sorted(range(1, top + 1), key=lambda l: -sp.amplitudes[l])[:n_labels]
         for l in shown:
-            ax1.annotate(sp.label(l).replace("f_", "f:"), (sp.freqs[l], sp.amplitudes[l]),
+            ax1.annotate(sp.label(l), (sp.freqs[l], sp.amplitudes[l]),
                          textcoords="offset points", xytext=(0, 3), ha="center", fontsize=6, rotation=60)
         ax1.set_xlabel("frequency [Hz]")
         ax1.set_ylabel("amplitude [N]")
