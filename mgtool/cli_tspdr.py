@@ -51,7 +51,7 @@ def _evaluation_dict(e) -> dict:
 def _reading_args(sp):
     sp.add_argument("--reading", default="table2",
                     help="named reading of Sect. 3.2 (docs/margins.md, section 7): table2 (default), "
-                         "mirror, step, step_wide, ramp_ends, ramp_start, orbit_energy")
+                         "mirror, step, step_wide, ramp_ends, ramp_start, orbit_energy, transient")
     sp.add_argument("--mesh", default=None, metavar="NAME",
                     help="the mesh analysed (its partition and its K, L markers); default the first")
     sp.add_argument("--marker", type=_unit_interval, default=0.5,

@@ -132,13 +132,16 @@ class TSPDR:
     ``"fit"`` (the paper's exponential fit through points 1-5, Fig. 7b) or
     ``"orbit"`` (the energy of the reduced orbit itself, ``v^2 + w^2 (delta -
     delta_O)^2`` with ``w`` the angular natural frequency of mode 2 at the
-    window's stiffness and ``delta_O`` the window's focus)."""
+    window's stiffness and ``delta_O`` the window's focus).  ``transient``:
+    analyse the first ``analyse_cycles`` mesh cycles from the static
+    equilibrium (no run-in) instead of the steady orbit."""
     points: dict = field(default_factory=lambda: dict(TABLE2_READING))
     fit_skip_ramps: bool = True
     max_fit_points: int = 5
     analyse_cycles: int = 2
     eta_R_for: tuple = ("D",)
     energy: str = "fit"
+    transient: bool = False
 
 
 @dataclass(frozen=True)
@@ -197,6 +200,11 @@ READINGS = {r.name: r for r in (
             "and at the point instead of the exponential fit",
             "'the system energy is equal to kinetic energy (m v^2/2 ...) at points 1-5' read as the full "
             "oscillator energy at every point, not only at the extrema (Sect. 3.2)", TSPDR(energy="orbit")),
+    Reading("transient", "as table2, on the first two mesh cycles from the static equilibrium (no run-in) "
+            "instead of the steady orbit",
+            "'Firstly, 2-3 initial parameters are chosen to be substitute into the dynamic model for "
+            "simulation.' (Sect. 3.3; the paper never says the orbit is the steady one)",
+            TSPDR(transient=True)),
 )}
 DEFAULT_READING = "table2"
 
@@ -278,6 +286,11 @@ class MarginAnalysis:
         self.sim = steady_simulator(model, options, tuple(events), extra)
 
     def steady(self, p, **kw):
+        if self.config.transient:
+            # the first cycles from the static equilibrium: no run-in, no warm start
+            kw.pop("start", None)
+            return steady_state(self.model, p, self.options, simulator=self.sim, max_periods=0, min_periods=0,
+                                analyse_periods=self.config.analyse_cycles, **kw)
         if kw.get("start") is not None:
             kw.setdefault("min_periods", 1)
         return steady_state(self.model, p, self.options, simulator=self.sim,

@@ -79,6 +79,7 @@ EXPECTED_KL = {
     "table2": (1.91 - EPS, 0.97), "mirror": (1.91 - EPS, 0.97), "orbit_energy": (1.91 - EPS, 0.97),
     "step": (1.91 - EPS, 0.97), "step_wide": (1.88 - EPS, END_OF_PITCH),
     "ramp_ends": (1.88 - EPS, END_OF_PITCH), "ramp_start": (1.88 - EPS, 0.94),
+    "transient": (1.91 - EPS, 0.97),
 }
 
 
@@ -155,6 +156,16 @@ def test_points_of_table2_and_mirror_readings(solved):
             z_up = [e.t for e in ev if e.kind == V_ZERO and e.direction == +1 and K < e.t < Lnext + 1e-3]
             assert_allclose([mg.points["D"].t, mg.points["B"].t], z_up[:2], atol=1e-15)
             assert abs(mg.points["D"].velocity) < 1e-8
+
+
+def test_transient_reading_analyses_the_first_cycles_from_the_static_equilibrium(solved):
+    m, an, mg, ss = solved["transient"]
+    T = 2 * math.pi / (Z * OMEGA)
+    assert ss.t_transient == 0.0 and ss.periods_run == 0
+    assert mg.points["K"].t < 2 * T  # K of the 1st or 2nd cycle
+    # the same orbit run in to its steady state is a different one
+    steady = solved["table2"][3]
+    assert steady.t_transient > 0
 
 
 def test_orbit_energy_reading_is_the_oscillator_energy_at_the_points(solved):
