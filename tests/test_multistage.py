@@ -193,6 +193,20 @@ def test_mean_force_of_every_mesh_is_static_over_a_train_period(reducer, reducer
         assert s["min"] < F < s["max"] and s["rms"] > F
 
 
+@pytest.mark.xfail(strict=True, reason="train-period section lands with the steady-state rewrite")
+def test_plain_steady_state_analyses_a_train_period(reducer):
+    """Today ``steady_state`` compares sections at most 4 cycles of mesh1
+    apart and cannot find the 30-cycle period (bounded here to 200 cycles);
+    with the train period as its section it will, and this test XPASSes."""
+    from mgtool import steady_state
+    p = reducer.default_params()
+    ss = steady_state(reducer, p, max_periods=200)
+    span = ss.solution.t[-1] - ss.solution.t[0]
+    n = span / reducer.train_period(p, ss.operating_speed).seconds
+    assert ss.periodic and n >= 1 and abs(n - round(n)) < 1e-9
+    assert_allclose(ss.summary(mesh="mesh2")["mean"], static_forces_by_hand(p)["mesh2"], rtol=1e-9)
+
+
 def test_power_balance_with_prescribed_motor_speed(reducer, reducer_steady):
     """mean(power_external - power_dissipated + power_parametric) = 0 over a
     train period: the work of the torque that holds the motor speed is in
