@@ -221,7 +221,10 @@ def _setup(args):
     if args.params:
         p = p.load(args.params)
     if args.set:
-        p = p.replace(**parse_assignments(args.set))
+        from .contract import warn_unused
+        assigned = parse_assignments(args.set, model.parameters)  # SI floats, names checked
+        warn_unused(model, assigned, "--set")
+        p = p.replace(**assigned)
     return model, p, solver_options(args)
 
 
