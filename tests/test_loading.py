@@ -173,3 +173,12 @@ def test_as_params_warns_for_an_unused_name(tmp_path):
         p = as_params(model, {"k_old": 2e8, "J": 2e-4})
     assert p["k_old"] == 2e8  # accepted, but said to have no effect
     assert as_params(model, p)["J"] == 2e-4  # a whole set: nothing was "set", no warning
+
+
+def test_cli_set_of_an_unused_parameter_warns(tmp_path, capsys):
+    path = model_file(tmp_path, extra=', Parameter("k_old", "N/m", 1e8)')
+    with pytest.warns(UnusedParameterWarning):
+        load_model(path)
+    with pytest.warns(UnusedParameterWarning, match=r"--set k_old: model 'pair' declares this "
+                                                    r"parameter but no equation uses it"):
+        assert main(["simulate", "--model", path, "--set", "k_old=2e8", "--cycles", "1"]) == 0
