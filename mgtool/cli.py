@@ -372,9 +372,10 @@ def main(argv=None) -> int:
         with _streams_with_library_output_captured() as (out, err, captured):
             user_err = err
             json_stdout = getattr(args, "json", None) == "-"
-            human = open(os.devnull, "w") if args.quiet else (err if json_stdout else out)
+            quiet = getattr(args, "quiet", False)
+            human = open(os.devnull, "w") if quiet else (err if json_stdout else out)
             set_json_stream(out)
-            set_progress(not (args.no_progress or args.quiet))
+            set_progress(not (getattr(args, "no_progress", False) or quiet))
             set_progress_stream(err)
             try:
                 with contextlib.redirect_stdout(human):
@@ -393,9 +394,9 @@ def main(argv=None) -> int:
             finally:
                 set_json_stream(None)
                 set_progress_stream(None)
-                if args.quiet:
+                if quiet:
                     human.close()
-            if not message and not args.quiet:
+            if not message and not quiet:
                 library = captured()
             if message:
                 print(" ".join(message.split("\n")), file=err)

@@ -28,7 +28,9 @@ def cmd_continue(args):
     for b in br.bifurcations:
         print(f"  {b.kind} at {args.param} = {b.value:.9g} {unit} (multiplier {b.multiplier:.6g})")
     if args.json:
-        write_json({"model": model.name, "param": args.param, "unit": unit, "k": br.k,
+        from . import __version__
+        write_json({"mgtool_version": __version__, "model": model.name, "params": dict(p),
+                    "param_units": {k: p.specs[k].unit for k in p}, "param": args.param, "unit": unit, "k": br.k,
                     "units": {"value": unit, "period": "s", "max_modulus": "1", "n_unstable": "count",
                               "bifurcations.value": unit, "bifurcations.multiplier": "1, [real, imaginary]"},
                     "points": [{"value": q.value, "period": q.period, "max_modulus": q.max_modulus,

@@ -85,7 +85,9 @@ def cmd_margins(args):
     for n in mg.notes:
         print(f"  note: {n}")
     if args.json:
-        data = {"model": model.name, "params": dict(p), "periodic": ss.periodic,
+        from . import __version__
+        data = {"mgtool_version": __version__, "model": model.name, "params": dict(p),
+                "param_units": {k: p.specs[k].unit for k in p}, "periodic": ss.periodic,
                 "state_names": list(model.state_names),
                 "units": {"eta": "1 (Eq. 9); rad/s where uses_eta_R (Eq. 10)", "points.t": "s",
                           "points.delta": "rad", "points.velocity": "rad/s",
