@@ -19,8 +19,10 @@ through the speed constraint is in ``power_external``).
 
 Gear inertias are those of steel discs of the pitch diameters and the face
 widths 25 mm (stage 1) and 35 mm (stage 2); mesh stiffness, shaft
-stiffness and damping are moderate values chosen for this example (damping
-ratios about 0.03-0.1), not measured data.
+stiffness and damping are moderate values chosen for this example (modal
+damping ratios 0.14-0.22, natural frequencies 0.16-5.5 kHz at the mean mesh
+stiffness), not measured data; they keep a cold steady state over the train
+period to a few seconds (docs/multistage.md).
 """
 from __future__ import annotations
 
