@@ -70,7 +70,20 @@ def pct(ours, paper):
     return r if isinstance(r, Missing) else Pct(r)
 
 
+@dataclass(frozen=True)
+class Compared:
+    """Our value with its relative difference to the paper's (rendered ``v (+d %)``)."""
+    value: float
+    paper: float
+
+    @property
+    def difference(self) -> float:
+        return self.value / self.paper - 1.0
+
+
 def fmt(v) -> str:
+    if isinstance(v, Compared):
+        return f"{v.value:.4g} ({100 * v.difference:+.0f} %)"
     if isinstance(v, Missing):
         return f"- ({v.reason})"
     if v is None:
@@ -87,6 +100,8 @@ def fmt(v) -> str:
 
 
 def jsonable(v):
+    if isinstance(v, Compared):
+        return {"value": v.value, "paper": v.paper, "relative_difference": v.difference}
     if isinstance(v, Missing):
         return {"value": None, "reason": v.reason}
     if isinstance(v, dict):
@@ -321,7 +336,7 @@ class PaperReport:
                 v = num(res.values[k].value, "no zero in range")
                 r = pct(v, paper[k])
                 within += (not isinstance(r, Missing)) and abs(r) <= 0.10
-                cells.append(v if isinstance(v, Missing) else f"{v:.4g} ({100 * r:+.0f} %)")
+                cells.append(v if isinstance(v, Missing) else Compared(v, paper[k]))
             cells.append(within if res is not None else Missing("quick mode"))
             # margins at the rows where the default matches the paper
             if name in names:
@@ -339,7 +354,7 @@ class PaperReport:
                 cells.append(Missing("quick mode"))
             cells += [rd.summary, rd.paper]
             rows.append(cells)
-        ptab = ["paper", *(f"{paper[k]:.4g}" for k in "ABCD"), "-", "-", "Table 2 / Sect. 3.3", ""]
+        ptab = ["paper", *(paper[k] for k in "ABCD"), "-", "-", "Table 2 / Sect. 3.3", ""]
         rows.insert(0, ptab)
         note = (f"Critical values in kg m^2 (difference to the paper); 'within 10 %': how many of A-D are. "
                 f"'rms diff at matched rows': root-mean-square relative difference of the margins at "
@@ -411,11 +426,13 @@ class PaperReport:
                 f"({tc:.2f}): the paper's pair asks for f(J_A) / f(J_C) = {ta / tc:.2f}, while the model's "
                 f"mode 2 gives {fa:.0f} / {fc:.0f} Hz = {fa / fc:.2f}. Moving K shifts both the same way, so "
                 f"no placement of K gives both; C at the paper's 3.622e-3 would need the first turning "
-                f"point {Lc:.2f} half-periods after L instead of {tc:.2f}. In the double-pair window the "
-                "paper's D needs a point at the window's end where the orbit has none: the 2nd maximum is "
-                "later, the 1st left turning point earlier (table). The paper's B, in contrast, is where "
-                "the 3rd maximum would meet L; ours vanishes earlier because that maximum merges into the "
-                "ramp-down (a jump of the point, docs/margins.md section 4).")
+                f"point {Lc:.2f} half-periods after L instead of {tc:.2f}.")
+        dbl = [r for r in tab if r[0] in "BD" and not isinstance(r[3], Missing)]
+        if dbl:
+            text.append("In the double-pair window (K -> L) at the paper's B and D: " + "; ".join(
+                f"{r[0]}: the window holds {r[4]:.2f} half-periods, the {r[2]} is at {fmt(r[5])}" for r in dbl)
+                + ". A margin vanishes only where a point sits at the window's end; the table shows how far "
+                "each candidate point is from it at the paper's value.")
         self.data["account"] = rows
         return Section("account", "Why C and D cannot match: the windows in half-periods", text,
                        [Table("At the paper's critical values", ["margin", "paper J_l", "point",
@@ -438,8 +455,10 @@ class PaperReport:
         items = t2.fig6_items(self.an, [p[1] for p in panels])
         plot_orbit_grid(self.an, items, self.fig / "fig6_orbits.png")
         rows = []
-        for (panel, J, desc, counts), (_, _, ours) in zip(panels, items):
-            rows.append([panel, J, desc, counts[0], counts[1], ours[0], ours[1]])
+        for (panel, J, desc, counts), (_, ss, ours) in zip(panels, items):
+            alt = other_counts(self.an, ss)
+            rows.append([panel, J, desc, counts[0], counts[1], ours[0], ours[1], f"{alt['turning'][0]}, "
+                         f"{alt['turning'][1]}", f"{alt['focus_lines'][0]}, {alt['focus_lines'][1]}"])
         ch = self.crit.consistency.get("count_changes", [])
         crow = [[f"{c['from']:.4g} .. {c['to']:.4g}", f"{tuple(c['below'])} -> {tuple(c['above'])}"]
                 for c in ch]
@@ -460,9 +479,13 @@ class PaperReport:
                         + ", ".join(f"{k} {v:g}" for k, v in paper.items()) + " kg m^2."],
                        [Table("Fig. 6 panels: the paper's description and our counts",
                               ["panel", "J_l (kg m^2)", "paper (Sect. 3.2)", "paper right", "paper left",
-                               "ours right", "ours left"], rows,
+                               "ours right", "ours left", "turning points (v = 0) right, left",
+                               "crossings of delta = O1, delta = O2"], rows,
                               "The paper does not label the panels with J_l; the values are those around and "
-                              "between its critical values (studies/table2.py FIG6_VALUES)."
+                              "between its critical values (studies/table2.py FIG6_VALUES). Two other counts "
+                              "per period, tried as definitions of the motion mode: the turning points "
+                              "(located zeros of the reduced velocity) in each part, and the crossings of the "
+                              "vertical lines through the foci O1, O2."
                               + (" Quick mode: 3 of the 10 panels." if self.quick else "")),
                         Table("Where our (right, left) counts change (from the critical-value search's "
                               "evaluations)", ["J_l bracket (kg m^2)", "counts (right, left)"],
@@ -549,6 +572,22 @@ class PaperReport:
                        [(self._figure("fig17.png"), "Fig. 17: orbits and mesh force at the J_l of Table 3"),
                         (self._figure("fig18.png"), "Fig. 18: at the J_l of Table 4"),
                         (self._figure("resonance_sweep.png"), "fluctuation of the mesh force over J_l")])
+
+
+def other_counts(an, ss) -> dict:
+    """Per period of the steady orbit: turning points (located zeros of the
+    reduced velocity) in the (right, left) part, and crossings of the lines
+    delta = O1 and delta = O2 through the foci."""
+    from .margins import V_ZERO
+    p, w = ss.solution.params, ss.solution.w_ref
+    foc = an.foci(p, w)
+    split = 0.5 * (foc["single"] + foc["double"])  # as mgtool.tspdr.focus_split
+    t, delta, _ = an.orbit(ss, ss.k_periodic)
+    t0, t1 = t[0], t[0] + ss.period * ss.k_periodic
+    zs = [an._point("z", e, ss.solution).delta for e in ss.solution.events
+          if e.kind == V_ZERO and t0 <= e.t < t1]
+    cross = [int(np.sum(np.diff(np.sign(delta - foc[k])) != 0)) for k in ("single", "double")]
+    return {"turning": (sum(z > split for z in zs), sum(z <= split for z in zs)), "focus_lines": tuple(cross)}
 
 
 #: Fig. 6 panels: (panel, J_l, the paper's description, (right, left) counts

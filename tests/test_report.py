@@ -32,7 +32,7 @@ def test_page_has_every_section_and_table(report):
     assert re.search(r"Wall time \d+\.\d s", md)
     # the Tables 3-4 slip column and the readings table rows
     assert "f3 / 10" in md and "paper f3" in md
-    for name in ("table2", "mirror", "step", "step_wide", "ramp_ends", "ramp_start", "orbit_energy"):
+    for name in ("table2", "mirror", "step", "step_wide", "ramp_ends", "ramp_start", "orbit_energy", "transient"):
         assert f"| {name} |" in md
 
 
