@@ -51,7 +51,7 @@ def _evaluation_dict(e) -> dict:
 def _reading_args(sp):
     sp.add_argument("--reading", default="table2",
                     help="named reading of Sect. 3.2 (docs/margins.md, section 7): table2 (default), "
-                         "mirror, step, step_wide, ramp_ends, ramp_start, orbit_energy")
+                         "mirror, step, step_wide, ramp_ends, ramp_start, orbit_energy, transient")
     sp.add_argument("--mesh", default=None, metavar="NAME",
                     help="the mesh analysed (its partition and its K, L markers); default the first")
     sp.add_argument("--marker", type=_unit_interval, default=0.5,
@@ -85,7 +85,9 @@ def cmd_margins(args):
     for n in mg.notes:
         print(f"  note: {n}")
     if args.json:
-        data = {"model": model.name, "params": dict(p), "periodic": ss.periodic,
+        from . import __version__
+        data = {"mgtool_version": __version__, "model": model.name, "params": dict(p),
+                "param_units": {k: p.specs[k].unit for k in p}, "periodic": ss.periodic,
                 "state_names": list(model.state_names),
                 "units": {"eta": "1 (Eq. 9); rad/s where uses_eta_R (Eq. 10)", "points.t": "s",
                           "points.delta": "rad", "points.velocity": "rad/s",

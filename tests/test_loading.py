@@ -95,7 +95,7 @@ def test_build_options_declared_by_signature_and_table(tmp_path):
                                                             body="return b.build()")
                           + "\nBUILD_OPTIONS = {'scale': 'stiffness scale (1)'}\n")
     assert build_options(declared) == {"scale": 1.0}
-    with pytest.raises(ModelError, match=r"does not declare the build option\(s\) debug \(declared: scale\)"):
+    with pytest.raises(ModelError, match=r"does not accept the build option\(s\) debug: its build\(\) declares scale"):
         load_model(declared, debug=True)
     bad = model_file(tmp_path, "b.py", text=textwrap.dedent(GOOD).format(
         extra="", signature="", body="return b.build()") + "\nBUILD_OPTIONS = {'scale': ''}\n")
@@ -104,8 +104,8 @@ def test_build_options_declared_by_signature_and_table(tmp_path):
 
 
 def test_undeclared_option_is_a_clear_error():
-    with pytest.raises(ModelError, match=r"model 'gear_rattle_1dof' does not declare the build "
-                                         r"option\(s\) marker_position \(declared: none\)"):
+    with pytest.raises(ModelError, match=r"model 'gear_rattle_1dof' does not accept the build "
+                                         r"option\(s\) marker_position: its build\(\) declares no options"):
         load_model(RATTLE, marker_position=0.3)
 
 
@@ -113,7 +113,7 @@ def test_cli_marker_on_a_model_without_the_option(capsys):
     code = main(["margins", "--model", RATTLE, "--marker", "0.3"])
     err = capsys.readouterr().err
     assert code == 2
-    assert "does not declare the build option(s) marker_position" in err
+    assert "does not accept the build option(s) marker_position" in err
 
 
 # ------------------------------------------------------------------ unused parameters
@@ -162,3 +162,23 @@ def test_operating_speed_accepts_a_mapping():
         operating_speed(m, m.default_params().replace(T_l=20.0)), rel=1e-15)
     with pytest.raises(ParameterError, match=r"unknown parameter 'T_ll' \(did you mean 'T_l'\?\)"):
         operating_speed(m, {"T_ll": 20.0})
+
+
+def test_as_params_warns_for_an_unused_name(tmp_path):
+    from mgtool.params import as_params
+    path = model_file(tmp_path, extra=', Parameter("k_old", "N/m", 1e8)')
+    with pytest.warns(UnusedParameterWarning):
+        model = load_model(path)
+    with pytest.warns(UnusedParameterWarning, match=r"parameter\(s\) k_old: model 'pair'"):
+        p = as_params(model, {"k_old": 2e8, "J": 2e-4})
+    assert p["k_old"] == 2e8  # accepted, but said to have no effect
+    assert as_params(model, p)["J"] == 2e-4  # a whole set: nothing was "set", no warning
+
+
+def test_cli_set_of_an_unused_parameter_warns(tmp_path, capsys):
+    path = model_file(tmp_path, extra=', Parameter("k_old", "N/m", 1e8)')
+    with pytest.warns(UnusedParameterWarning):
+        load_model(path)
+    with pytest.warns(UnusedParameterWarning, match=r"--set k_old: model 'pair' declares this "
+                                                    r"parameter but no equation uses it"):
+        assert main(["simulate", "--model", path, "--set", "k_old=2e8", "--cycles", "1"]) == 0
