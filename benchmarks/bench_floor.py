@@ -159,6 +159,19 @@ def main(argv=None):
         t = time.perf_counter() - t0
         fw = floors[3e-4].measure(args.repeat, time.perf_counter)
         rows.append(("mgtool critical (full Table 2 search, 2 processes, wall)", t, t / fw, 250))
+    # start-up: CPU seconds of a fresh interpreter (children's rusage), target <= 0.25 s
+    import resource
+    import subprocess
+    import sys
+    for what, cmd in (("import mgtool", [sys.executable, "-c", "import mgtool"]),
+                      ("mgtool --help", [sys.executable, "-m", "mgtool", "--help"])):
+        best = math.inf
+        for _ in range(args.repeat):
+            r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            subprocess.run(cmd, stdout=subprocess.DEVNULL, check=True)
+            r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            best = min(best, (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime))
+        print(f"start-up, {what}: {best:.3f} s CPU (target <= 0.25 s)")
     print()
     print(f"{'figure':62s} {'time [s]':>9s} {'floor periods':>14s} {'target':>7s}")
     for name, t, r, target in rows:

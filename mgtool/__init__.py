@@ -8,18 +8,39 @@ model built from bodies, shafts, meshes, torque laws) -> ``simulate``
 """
 __version__ = "0.1.0"
 
-from .errors import (MgtoolError, ModelError, OperatingPointError, ParameterError,  # noqa: F401
-                     SearchError, SolverError)
-from .params import Parameter, ParameterSet  # noqa: F401
-from .model import ModelBuilder, HybridModel, trapezoidal_stiffness, constant_stiffness  # noqa: F401
-from .motor import induction_torque, operating_speed  # noqa: F401
-from .simulate import (Event, OutputEvent, Simulator, Solution, SolverOptions,  # noqa: F401
-                       SteadyState, simulate, static_equilibrium, steady_simulator, steady_state)
-from .loading import load_model, available_models  # noqa: F401
-# the model-building contract (docs/tutorial.md)
-from .params import (Constraint, ParameterTable, as_params, derive, less_equal,  # noqa: F401
-                     parse_quantity)
-from .motor import (MOTOR_PARAMETERS, MotorLaw, add_induction_motor, breakdown_slip,  # noqa: F401
-                    induction_motor)
-from .loading import build_options, mesh_partition, model_module  # noqa: F401
-from .contract import UnusedParameterWarning, unused_parameters, used_parameters  # noqa: F401
+import importlib
+
+#: public name -> module that defines it; imported on first use, so that
+#: ``import mgtool`` and ``mgtool --help`` do not pay for CasADi and SciPy
+_EXPORTS = {
+    "errors": ("MgtoolError", "ModelError", "OperatingPointError", "ParameterError", "SearchError",
+               "SolverError"),
+    "params": ("Parameter", "ParameterSet", "Constraint", "ParameterTable", "as_params", "derive",
+               "less_equal", "parse_quantity"),
+    "model": ("ModelBuilder", "HybridModel", "trapezoidal_stiffness", "constant_stiffness"),
+    "motor": ("induction_torque", "operating_speed", "MOTOR_PARAMETERS", "MotorLaw",
+              "add_induction_motor", "breakdown_slip", "induction_motor"),
+    "simulate": ("Event", "OutputEvent", "Simulator", "Solution", "SolverOptions", "simulate",
+                 "static_equilibrium"),
+    "steady": ("SteadyState", "SectionState", "steady_simulator", "steady_state"),
+    "loading": ("load_model", "available_models", "build_options", "mesh_partition", "model_module"),
+    "contract": ("UnusedParameterWarning", "unused_parameters", "used_parameters"),
+}
+_WHERE = {name: mod for mod, names in _EXPORTS.items() for name in names}
+__all__ = sorted(_WHERE)
+
+
+def __getattr__(name):
+    mod = _WHERE.get(name)
+    if mod is None:
+        raise AttributeError(f"module 'mgtool' has no attribute {name!r}")
+    module = importlib.import_module(f".{mod}", __name__)
+    # ``simulate`` names both a submodule and its function: the submodule is
+    # callable (it calls the function), so either reading works
+    value = module if name == mod else getattr(module, name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

@@ -26,7 +26,6 @@ import math
 import sys
 from pathlib import Path
 
-import numpy as np
 
 UNDEFINED = "undefined"
 
@@ -49,14 +48,8 @@ def _generic_reason(x: float) -> str:
 
 def _plain(o):
     """numpy scalars and arrays as Python objects; tuples as lists."""
-    if isinstance(o, np.bool_):
-        return bool(o)
-    if isinstance(o, np.integer):
-        return int(o)
-    if isinstance(o, np.floating):
-        return float(o)
-    if isinstance(o, np.ndarray):
-        return o.tolist()
+    if type(o).__module__ == "numpy":  # numpy scalars and arrays (numpy not imported here:
+        return o.tolist()                  # ``mgtool --help`` stays light); tolist() of a scalar is its value
     if isinstance(o, complex):
         return [o.real, o.imag]
     return o

@@ -50,7 +50,6 @@ from dataclasses import dataclass
 from typing import Callable, Mapping
 
 import casadi as ca
-from scipy.optimize import brentq
 
 from .errors import ModelError, OperatingPointError
 from .params import Parameter, ParameterTable, as_params
@@ -168,6 +167,7 @@ def operating_speed(model, p) -> float:
             f"the breakdown speed {lo:.6g} rad/s and {r_hi:.4g} N m at {hi:.6g} rad/s; "
             f"the load exceeds the motor's breakdown torque (reduce T_l or raise U_phase), "
             f"or it drives the motor (T_l < 0)" + _load_ranges(model, w, R, lo, hi, p))
+    from scipy.optimize import brentq  # deferred: scipy.optimize costs ~0.4 s of import time
     return brentq(r, lo, hi, xtol=1e-14, rtol=1e-15, maxiter=200)
 
 

@@ -455,7 +455,7 @@ class Simulator:
     # -------------------------------------------------------------- main loop
     def run(self, p: ParameterSet, x0, t0: float, d0, w_ref: float, *, t_end: float = math.inf,
             sections: int | None = None, record: bool = True, log_outputs: bool = True,
-            quadratures: bool = True):
+            quadratures: bool = True, final_section: bool = False):
         """Integrate from ``(t0, x0, d0)`` until ``t_end`` or the ``sections``-th
         Poincare section (start of a mesh cycle of the first mesh).
 
@@ -463,7 +463,8 @@ class Simulator:
         sides of every event), the event log (mode changes always, output
         events if ``log_outputs``), and per section ``(t, x, integrals of the
         quadratures since the previous section; zeros with ``quadratures=False``,
-        which integrates none)``.
+        which integrates none)``; with ``final_section`` the end at ``t_end``
+        closes a last entry (so the quadratures cover the whole run).
         """
         m, o = self.model, self.opts
         nx, ng, ne, nq = m.nx, self.ng, self.n_ev, len(self.quad_names)
@@ -571,6 +572,8 @@ class Simulator:
                 n_sec += 1
                 if sections is not None and n_sec >= sections:
                     break
+        if final_section and t >= t_end - 1e-15:
+            secs.append((t, x.copy(), qsum.copy()))
         order = np.argsort(np.array(ts), kind="stable")  # output events were logged out of order
         events.sort(key=lambda e: e.t)
         return (np.array(ts)[order], np.array(xs)[order], np.array(ds)[order], events, secs)
@@ -677,3 +680,17 @@ def simulate(model, p: ParameterSet, t_end: float, options: SolverOptions = Solv
 # the steady state lives in mgtool.steady; re-exported here for existing imports
 from .steady import (SectionState, SteadyState, steady_simulator, steady_state,  # noqa: E402,F401
                      _shape)
+
+
+class _CallableModule(type(math)):
+    """``mgtool.simulate`` is this module; called, it is :func:`simulate`
+    (``from mgtool import simulate`` gave the function before the package's
+    imports became lazy, and a submodule import binds the module there)."""
+
+    def __call__(self, *args, **kwargs):
+        return simulate(*args, **kwargs)
+
+
+import sys as _sys  # noqa: E402
+
+_sys.modules[__name__].__class__ = _CallableModule

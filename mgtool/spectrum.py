@@ -333,8 +333,8 @@ def section_cycles(solution, mesh: int = 0) -> int:
 def refine(model, ss, grid_points: int = 2048):
     """The analysed cycles of ``ss`` integrated again on a finer grid.
 
-    Starts from the first section state of ``ss.solution`` and runs the same
-    number of mesh cycles (of the first mesh, :func:`section_cycles`) with ``points_per_period = grid_points`` (same
+    Starts from the first section state of ``ss.solution`` and runs over the
+    same span (whole periods) with ``points_per_period = grid_points`` (same
     tolerances), so the samples that :func:`resample` interpolates between
     are closer: the fast, heavily damped modes of the paper model (time
     constants down to 0.1 us) make the interpolant's error fall steeply
@@ -354,9 +354,10 @@ def refine(model, ss, grid_points: int = 2048):
         return sol
     opts = _replace(sol.options, points_per_period=int(grid_points))
     sim = Simulator(model, opts)
-    K = section_cycles(sol)
+    # the same span as the analysed cycles (whole periods: for a train with a
+    # speed-prescribed body they are periods of time, not tooth passes)
     run = sim.run(sol.params, sol.x[0], float(sol.t[0]), sol.d[0], sol.w_ref,
-                  sections=K, record=True, log_outputs=False)
+                  t_end=float(sol.t[-1]), record=True, log_outputs=False)
     return Solution.from_run(sim, sol.params, sol.w_ref, run, sol.status,
                              sol.message + f"; refined to {grid_points} points per period")
 

@@ -110,7 +110,9 @@ class SectionCoordinates:
         self.n = n = nx // 2
         free = model.free_bodies
         self.anchor = model.meshes[0].a
-        self.autonomous = self.anchor in free
+        # a speed-prescribed body makes the flow non-autonomous: the section
+        # is then at whole train periods of time and every coordinate counts
+        self.autonomous = self.anchor in free and model.builder.reference_speed is None
         g = model.ratios(p)
         self.ratios = g
         self.gv = gv = np.array([g[nm] for nm in free])
@@ -173,7 +175,11 @@ class SectionMap:
         self.model, self.opts, self.cycles = model, options, int(cycles)
         nx, n = model.nx, model.nx // 2
         free = model.free_bodies
-        a = model.meshes[0].a
+        kin = model.builder.reference_speed is not None
+        # the independent variable: the angle of the first mesh's driving body,
+        # or of the speed-prescribed body (then s is the time times its speed)
+        a = model.builder.reference if kin else model.meshes[0].a
+        self.angle_body = a
         self.free_anchor = a in free
         self.ia = free.index(a) if self.free_anchor else nx
         scale = np.r_[np.full(n, options.angle_scale), np.full(n, options.rate_scale)]
@@ -221,8 +227,11 @@ class SectionMap:
         """``(P(y), T, X)``: the next section's coordinates, the time taken (s)
         and the states at the samples (rows; co-rotating frame)."""
         m = self.model
-        pitch = 2 * math.pi / _phase_table(m, p)[0][0]
-        ga = coords.ratios[coords.anchor]
+        g = coords.ratios
+        # one cycle of the first mesh: its driving body turns one pitch, the
+        # angle body turns that times the ratio of their speeds
+        pitch = 2 * math.pi / _phase_table(m, p)[0][0] * g[self.angle_body] / g[m.meshes[0].a]
+        ga = g[self.angle_body]
         tscale = pitch / abs(ga * w)
         x0 = coords.to_state(y, w)
         z0 = x0 / self.scale
@@ -400,14 +409,28 @@ def steady_simulator(model, options: SolverOptions = SolverOptions(),
     return Simulator(model, options, tuple(output_events) + ext, extra_outputs, quads)
 
 
-def section_cycles(model, p: ParameterSet, w: float) -> int:
-    """Cycles of the first mesh in one section period: the train's
-    fundamental period where the model provides it (several meshes), else 1."""
-    if len(model.meshes) < 2 or not hasattr(model, "train_period"):
+def train_section_cycles(model, p: ParameterSet, w: float, cycles: int | None = None) -> int:
+    """Cycles of the first mesh in one section period.
+
+    ``cycles`` given: that many (an analysis over a chosen number of cycles).
+    Otherwise the train's fundamental period (:meth:`HybridModel.train_period`,
+    exact from the tooth counts) for several meshes, 1 for one mesh; a train
+    period that is not rational or longer than ``LONG_TRAIN_CYCLES`` cycles of
+    its fastest mesh is refused at once, with the numbers, instead of a long
+    silent run."""
+    if cycles is not None:
+        if not (isinstance(cycles, (int, np.integer)) and not isinstance(cycles, bool) and cycles >= 1):
+            raise MgtoolError(f"section_cycles = {cycles!r} must be a whole number >= 1 (cycles of "
+                              f"mesh {model.meshes[0].name!r} per Poincare section)")
+        return int(cycles)
+    if len(model.meshes) < 2:
         return 1
     tp = model.train_period(p, w)
-    n = getattr(tp, "section_cycles", None)
-    return int(n) if n else 1
+    if not tp.rational or tp.too_long:
+        raise MgtoolError(f"{tp.note or 'the train period is not a whole number of mesh cycles'}; "
+                          f"give section_cycles=N to analyse over N cycles of mesh "
+                          f"{model.meshes[0].name!r} instead (its Poincare section every N cycles)")
+    return int(tp.section_cycles)
 
 
 # ------------------------------------------------------------------ Newton
@@ -490,7 +513,8 @@ def steady_state(model, p: ParameterSet, options: SolverOptions = SolverOptions(
                  analyse_periods: int = 1, max_period_multiple: int = 4,
                  simulator: Simulator | None = None, start: "SectionState | None" = None,
                  method: str = "newton", jacobian: np.ndarray | None = None,
-                 max_newton: int = 12, max_wall_time: float = 600.0) -> SteadyState:
+                 max_newton: int = 12, max_wall_time: float = 120.0,
+                 section_cycles: int | None = None) -> SteadyState:
     """The steady section-periodic motion, analysed with every event located.
 
     Parameters
@@ -509,7 +533,9 @@ def steady_state(model, p: ParameterSet, options: SolverOptions = SolverOptions(
     jacobian : ndarray, optional
         A neighbour's ``SteadyState.jacobian`` (warm start of Newton).
     max_periods, min_periods, max_period_multiple
-        Run-in limits: at most ``max_periods`` sections, compare after at
+        Run-in limits: at most ``max_periods`` sections (0: analyse the
+        first sections from the start state as they are, no run-in and no
+        Newton), compare after at
         least ``min_periods``, motions repeating after up to
         ``max_period_multiple`` sections detected.
     analyse_periods : int
@@ -517,6 +543,9 @@ def steady_state(model, p: ParameterSet, options: SolverOptions = SolverOptions(
     max_wall_time : float
         Budget in seconds for the run-in; past it the result is returned as
         not periodic with the mismatch reached.
+    section_cycles : int, optional
+        Cycles of the first mesh per Poincare section; default the train's
+        fundamental period (one cycle for a single mesh).
     """
     wall = _time.perf_counter()
     if not model.meshes:
@@ -526,7 +555,7 @@ def steady_state(model, p: ParameterSet, options: SolverOptions = SolverOptions(
     for name, v, lo in (("tol", tol, 0.0), ("max_wall_time", max_wall_time, 0.0)):
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v > lo):
             raise MgtoolError(f"steady-state {name} = {v!r} must be a finite number > {lo:g}")
-    for name, v, lo in (("analyse_periods", analyse_periods, 1), ("max_periods", max_periods, 1),
+    for name, v, lo in (("analyse_periods", analyse_periods, 1), ("max_periods", max_periods, 0),
                         ("min_periods", min_periods, 0), ("max_period_multiple", max_period_multiple, 1),
                         ("max_newton", max_newton, 1)):
         if not (isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= lo):
@@ -535,12 +564,12 @@ def steady_state(model, p: ParameterSet, options: SolverOptions = SolverOptions(
     sim.calls = sim.steps = 0
     w = operating_speed(model, p)
     coords = SectionCoordinates(model, p)
-    ncyc = section_cycles(model, p, w)
+    ncyc = train_section_cycles(model, p, w, section_cycles)
     x0 = static_equilibrium(model, p, w) if start is None else start.state(model, coords.ratios, w)
     smap = _section_map(sim, ncyc)
     smap.calls = smap.steps = 0
     note, nres, runs = "", None, 0
-    if method == "newton":
+    if method == "newton" and max_periods > 0:
         y0 = coords.to_section(x0, w)
         J0 = jacobian if jacobian is not None and np.shape(jacobian) == (len(y0), len(y0)) else \
             linearised_jacobian(model, p, w, coords, ncyc)
@@ -572,7 +601,7 @@ def steady_state(model, p: ParameterSet, options: SolverOptions = SolverOptions(
         note += "; run-in used instead"
     # run-in
     out = _run_in(model, p, w, sim, coords, x0, tol, max_periods, min_periods, max_period_multiple,
-                  analyse_periods, options, wall, max_wall_time)
+                  analyse_periods, options, wall, max_wall_time, ncyc)
     sol_run, periodic, k_found, n_run, mismatch, t_tr = out
     msg = (f"periodic with period {_period_text(k_found, ncyc)} after {n_run} run-in sections, "
            f"mismatch {mismatch:.2e} < {tol:g}" if periodic else
@@ -609,41 +638,79 @@ def _analyse(model, p, w, sim, coords, y, ncyc, analyse_periods, tol, options, n
         x0 = coords.to_state(y, w)
         d0 = model.initial_mode(x0, p, 0.0, w)
         try:
-            run = sim.run(p, x0, 0.0, d0, w, sections=ncyc, record=True, log_outputs=True)
+            if coords.autonomous:
+                run = sim.run(p, x0, 0.0, d0, w, sections=ncyc, record=True, log_outputs=True)
+            else:  # whole train periods of time (a speed-prescribed body)
+                run = sim.run(p, x0, 0.0, d0, w, t_end=ncyc * _mesh_period(model, p, w, coords),
+                              record=True, log_outputs=True, final_section=True)
         except SolverError:
             return None
         secs = run[4]
-        if len(secs) < ncyc:
+        if len(secs) < (ncyc if coords.autonomous else 1):
             return None
-        y1 = coords.to_section(secs[ncyc - 1][1], w)
+        x_end = secs[ncyc - 1][1] if coords.autonomous else secs[-1][1]
+        if not coords.autonomous:
+            run = tuple(run[:4]) + ([(secs[-1][0], secs[-1][1], np.sum([q for _, _, q in secs], axis=0))],)
+        y1 = coords.to_section(x_end, w)
         scale = np.maximum(np.ptp(np.asarray(run[1]) @ coords.R.T, axis=0), coords.floor(options))
         mismatch = _scaled(y1 - y, scale)
         if mismatch < tol:
-            return periodic_extension(run, analyse_periods), mismatch, chord
+            run = periodic_extension(run, analyse_periods, _rigid_shift(coords, x0, x_end),
+                                     _tooth_passes(model, p, w, run))
+            return run, mismatch, chord
         if chord >= max_chord:
             return None
         y = y + np.linalg.solve(nres.B, -(y1 - y))
         chord += 1
 
 
-def periodic_extension(run, copies: int):
+def _mesh_period(model, p, w, coords):
+    """Period (s) of one cycle of the first mesh at the reference speed."""
+    return 2 * math.pi / _phase_table(model, p)[0][0] / abs(coords.ratios[model.meshes[0].a] * w)
+
+
+def _rigid_shift(coords, x0, x_end):
+    """The rigid rotation of the co-rotating frame over the period: the
+    change of every angle implied by the first mesh's driving body (free
+    drive), zero under a prescribed speed; rates unchanged."""
+    shift = np.zeros_like(x0)
+    if coords.autonomous:
+        a = coords.model.free_bodies.index(coords.anchor)
+        shift[:coords.n] = coords.gv / coords.ratios[coords.anchor] * (x_end[a] - x0[a])
+    return shift
+
+
+def _tooth_passes(model, p, w, run):
+    """Tooth passes of every mesh over a run: ``theta_a / pitch`` at its end
+    minus at its start, rounded (whole for a run of whole periods)."""
+    ts, xs, ds = run[0], run[1], run[2]
+    table = _phase_table(model, p)
+    y0 = model.eval_outputs(ts[0], xs[0], p, ds[0], w)
+    y1 = model.eval_outputs(ts[-1], xs[-1], p, ds[-1], w)
+    return np.array([round((y1[f"theta_{m.a}"] - y0[f"theta_{m.a}"]) * table[j][0] / (2 * math.pi))
+                     for j, m in enumerate(model.meshes)], float)
+
+
+def periodic_extension(run, copies: int, shift=None, passes=None):
     """A run of one period repeated ``copies`` times (the periodic extension).
 
     ``run`` is ``(t, x, d, events, sections)`` of :meth:`Simulator.run` over
     exactly one period, verified periodic.  Copy ``c`` is shifted by ``c``
-    times the period in time and by ``c`` times the change of the state over
-    the period (the rigid rotation of the co-rotating frame, and the
-    periodicity residual, so the copies join continuously), tooth indices by
-    the tooth passes of the period.  Every event of a copy is the located
+    times the period in time and by ``c`` times ``shift`` in the state (the
+    rigid rotation of the co-rotating frame over the period; default the
+    state's whole change), tooth indices by the tooth passes of the period;
+    the deformation repeats exactly, so a copied event lies on its guard as
+    the original does.  Every event of a copy is the located
     event of the first period, shifted: analysing several periods of a
     periodic orbit costs one."""
     if copies <= 1:
         return run
     ts, xs, ds, ev, secs = run
     T = ts[-1] - ts[0]
-    dx = xs[-1] - xs[0]
+    dx = xs[-1] - xs[0] if shift is None else shift
     dd = np.zeros_like(ds[0])
-    dd[0::ND] = ds[-1][0::ND] - ds[0][0::ND]  # tooth indices; phases and contacts repeat
+    # tooth indices advance by the tooth passes; phases and contacts repeat
+    dd[0::ND] = ds[-1][0::ND] - ds[0][0::ND] if passes is None else passes
     T_all, X_all, D_all, E_all, S_all = [ts], [xs], [ds], list(ev), list(secs)
     t0 = ts[0]
     for c in range(1, copies):
@@ -662,9 +729,8 @@ def periodic_extension(run, copies: int):
 
 
 def _run_in(model, p, w, sim, coords, x0, tol, max_periods, min_periods, max_period_multiple,
-            analyse_periods, options, wall, max_wall_time):
+            analyse_periods, options, wall, max_wall_time, ncyc):
     ratios = coords.ratios
-    ncyc = section_cycles(model, p, w)
     d0 = model.initial_mode(x0, p, 0.0, w)
     t, x, d = 0.0, x0, d0
     hist = [_shape(model, ratios, x0)]

@@ -3,15 +3,14 @@
 A train of several meshes repeats only over its train period
 (:meth:`mgtool.model.HybridModel.train_period`: 30 cycles of mesh1 = 23 of
 mesh2 for 20:30 then 23:46), while :func:`mgtool.simulate.steady_state`
-takes its Poincare section at every cycle of the first mesh.
-:func:`train_steady_state` asks it to compare sections up to one train
-period apart (``max_period_multiple`` = the section mesh's cycles per train
-period) and to analyse whole train periods, so the means over the analysed
-span are means over the train's own period (mean mesh force = static force,
-the power balance closes) and :func:`mgtool.spectrum.order_spectrum` can
-label its lines.  It only uses options ``steady_state`` has; once the steady
-state takes the train period as its section by itself, this is a thin
-wrapper.
+takes its Poincare section every train period by itself (Newton shooting
+over one train period, or the run-in section by section).
+:func:`train_steady_state` is the thin wrapper that refuses a train period
+that is not rational or too long (the note says so with the numbers) and
+analyses ``train_periods`` whole train periods, so the means over the
+analysed span are means over the train's own period (mean mesh force =
+static force, the power balance closes) and
+:func:`mgtool.spectrum.order_spectrum` can label its lines.
 """
 from __future__ import annotations
 
@@ -35,8 +34,8 @@ def train_steady_state(model, p, options: SolverOptions = SolverOptions(), *, tr
     tol : float
         Periodicity tolerance of :func:`mgtool.simulate.steady_state`.
     max_periods : int, optional
-        Run-in budget in cycles of the section mesh; default 40 train
-        periods, at least 600 cycles.
+        Run-in budget in train periods (when Newton falls back); default
+        600 cycles of the section mesh, at least 20 train periods.
     **kwargs
         Passed on to :func:`mgtool.simulate.steady_state`.
 
@@ -61,12 +60,7 @@ def train_steady_state(model, p, options: SolverOptions = SolverOptions(), *, tr
     tp = model.train_period(p, operating_speed(model, p))
     if not tp.rational or tp.too_long:
         raise MgtoolError(f"model {model.name!r}: {tp.note}")
-    k = tp.section_cycles
-    budget = max(600, 40 * k) if max_periods is None else max_periods
-    ss = steady_state(model, p, options, tol=tol, max_periods=budget, max_period_multiple=max(k, 1),
-                      analyse_periods=int(train_periods), **kwargs)
-    if ss.periodic and ss.k_periodic != k and k % ss.k_periodic == 0:
-        ss = steady_state(model, p, options, tol=tol, max_periods=budget, start=ss.section_state(),
-                          max_period_multiple=ss.k_periodic,
-                          analyse_periods=int(train_periods) * k // ss.k_periodic, **kwargs)
-    return ss
+    kwargs.pop("max_period_multiple", None)
+    budget = max(600 // max(tp.section_cycles, 1), 20) if max_periods is None else max_periods
+    return steady_state(model, p, options, tol=tol, max_periods=budget, analyse_periods=int(train_periods),
+                        **kwargs)

@@ -147,7 +147,7 @@ class CriticalAnalysis:
 
 def critical_values(model_spec: str = "paper_4dof", base: dict | None = None, param: str = "J_l",
                     lo: float = 5e-5, hi: float = 3e-2, *, names=NAMES, scan_points: int = 10,
-                    xtol: float = 1e-5, tol: float = 1e-6, options: SolverOptions = SolverOptions(),
+                    xtol: float = 1e-5, tol: float = 1e-8, options: SolverOptions = SolverOptions(),
                     config: TSPDR = TSPDR(), build_options: dict | None = None, workers: int | None = None,
                     eta_R: bool = True, mesh: str | None = None, max_evaluations: int | None = None,
                     progress=None) -> CriticalAnalysis:

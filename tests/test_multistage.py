@@ -193,11 +193,9 @@ def test_mean_force_of_every_mesh_is_static_over_a_train_period(reducer, reducer
         assert s["min"] < F < s["max"] and s["rms"] > F
 
 
-@pytest.mark.xfail(strict=True, reason="train-period section lands with the steady-state rewrite")
 def test_plain_steady_state_analyses_a_train_period(reducer):
-    """Today ``steady_state`` compares sections at most 4 cycles of mesh1
-    apart and cannot find the 30-cycle period (bounded here to 200 cycles);
-    with the train period as its section it will, and this test XPASSes."""
+    """``steady_state`` takes the train period (30 cycles of mesh1) as its
+    section by itself: Newton shooting over one train period."""
     from mgtool import steady_state
     p = reducer.default_params()
     ss = steady_state(reducer, p, max_periods=200)

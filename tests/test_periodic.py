@@ -218,7 +218,7 @@ def test_cli_periodic(tmp_path, capsys):
         ["mesh:separation", "mesh:contact"]
     assert "stable" in capsys.readouterr().out
     assert main(["periodic", "--k", "0"]) == 2
-    assert main(["periodic", "--transient", "0", "--max-iter", "0"]) == 1
+    assert main(["periodic", "--transient", "0", "--max-iter", "1"]) == 1  # 0 is bad input (exit 2)
     assert "did not converge" in capsys.readouterr().err
 
 

@@ -165,7 +165,8 @@ def test_transient_reading_analyses_the_first_cycles_from_the_static_equilibrium
     assert mg.points["K"].t < 2 * T  # K of the 1st or 2nd cycle
     # the same orbit run in to its steady state is a different one
     steady = solved["table2"][3]
-    assert steady.t_transient > 0
+    assert steady.periods_run > 0  # Newton iterates (or run-in sections) before the analysis
+    assert not np.allclose(steady.solution.x[0], ss.solution.x[0], rtol=1e-6, atol=0)
 
 
 def test_orbit_energy_reading_is_the_oscillator_energy_at_the_points(solved):

@@ -8,8 +8,12 @@ from mgtool, so a bug in the start state, the periodicity detection, the
 analysis window or the derived T_l shows up as a difference here.
 
 Measured differences (mgtool - reference) at rtol 1e-11 (scipy) and 1e-10
-(CVODES): min / max <= 6.1e-9 of the force range, mean <= 6e-11 relative,
-rms <= 4.3e-9 of the range, period <= 2.5e-12 relative.  Pinned at ~3-5x.
+(CVODES): min / max <= 6.1e-9 of the force range, mean <= 6e-11 relative
+with the run-in (which integrates past its tolerance) and 5.6e-10 with
+Newton shooting at the tooth separation (J_l = 7.5e-3; its fixed point is
+verified to the periodicity tolerance 1e-8 of the scaled section mismatch,
+measured 5e-9 there), rms <= 4.3e-9 of the range, period <= 2.5e-12
+relative.  Pinned at ~3-5x.
 """
 import math
 
@@ -22,7 +26,7 @@ from mgtool.motor import operating_speed
 from mgtool.simulate import steady_state
 
 SPAN_TOL = 3e-8  # min, max, rms: fraction of the force range (measured <= 6.1e-9)
-MEAN_REL = 3e-10  # measured <= 6e-11 (quadratures on both sides)
+MEAN_REL = 2e-9  # measured <= 5.6e-10 (Newton at separation; 6e-11 elsewhere)
 PERIOD_REL = 1e-11  # measured <= 2.5e-12
 
 
