@@ -261,3 +261,32 @@ def test_convergence_figure(critical):
                            tol=s["steady_tol"] / 2, options=SolverOptions(rtol=5e-11, atol=5e-11))
     for k in "ABCD":
         assert abs(half.values[k].value / critical.values[k].value - 1) < 1.2e-8, k
+
+
+@pytest.mark.parametrize("J, counts", [(5e-5, (2, 9)), (1.443e-3, (1, 3)), (7.499e-3, (0, 1)), (3.589e-2, (0, 0))])
+def test_motion_modes_of_fig6(analysis, J, counts):
+    """docs/model.md: self-intersections (right, left) of one steady mesh
+    cycle: 5e-5: 2 right, 9 left; 1.443e-3: 1, 3; 7.499e-3: one; 3.589e-2: none."""
+    from mgtool.tspdr import motion_mode
+    p = analysis.model.default_params().replace(J_l=J)
+    assert motion_mode(analysis, p, analysis.steady(p)) == counts
+
+
+def test_intersection_count_changes_and_consistency(critical):
+    """docs/margins.md, "The independent check fails too": the counts change
+    in 2.07e-4..2.47e-4 (right 2 -> 1), 1.46e-3..1.75e-3 (right 1 -> 0),
+    4.05e-3..5.16e-3 (left 2 -> 1), 1.76e-2..2.51e-2 (left 1 -> 0), and not
+    within 2 % of any critical value.  The brackets are those of the
+    evaluations a search happens to make; the full search's brackets must
+    overlap the printed ones."""
+    evs = [e for e in critical.evaluations if not e.error]
+    for side, a, b, lo, hi in ((0, 2, 1, 2.07e-4, 2.47e-4), (0, 1, 0, 1.46e-3, 1.75e-3),
+                               (1, 2, 1, 4.05e-3, 5.16e-3), (1, 1, 0, 1.76e-2, 2.51e-2)):
+        first_b = next(i for i, e in enumerate(evs) if e.intersections[side] == b
+                       and any(f.intersections[side] == a for f in evs[:i]))
+        last_a = max(i for i, e in enumerate(evs[:first_b]) if e.intersections[side] == a)
+        q0, q1 = evs[last_a].q, evs[first_b].q
+        assert q0 < hi and lo < q1, (side, a, b, q0, q1)
+    for k in "ABCD":
+        c = critical.consistency[k]
+        assert c["checked"] and c["count_changes"] is False, (k, c)

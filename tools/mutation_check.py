@@ -51,8 +51,8 @@ TARGETS = {
     "mgtool/margins.py": (
         ("MarginAnalysis.margins", "MarginAnalysis._fit", "MarginAnalysis._point", "MarginAnalysis.orbit",
          "MarginAnalysis._ramp_intervals", "MarginAnalysis._d_at", "MarginAnalysis.steady"),
-        ["tests/test_pinned.py::test_table2_margins_are_pinned", "tests/test_pinned.py::test_eta_R_applies_where_L_precedes_D",
-         "tests/test_margins.py"]),
+        ["tests/test_margins.py", "tests/test_pinned.py::test_table2_margins_are_pinned",
+         "tests/test_pinned.py::test_eta_R_applies_where_L_precedes_D", "tests/test_pinned.py::test_motion_modes_of_fig6"]),
     "mgtool/search.py": (
         ("find_zero", "_interpolate", "_x", "_q"),
         ["tests/test_search.py", "tests/test_cli_success.py::test_critical_narrow_range_with_plot",
@@ -276,12 +276,15 @@ def main(argv=None):
     counts = {}
     if not args.named_only:
         rng = random.Random(args.seed)
+        picks = []
         for mod in args.modules:
             allm = generated_mutants(mod, TARGETS[mod][0])
             counts[mod] = len(allm)
-            pick = allm if args.per_module <= 0 or len(allm) <= args.per_module else \
-                sorted(rng.sample(allm, args.per_module), key=lambda m: m.line)
-            mutants += pick
+            picks.append(allm if args.per_module <= 0 or len(allm) <= args.per_module else
+                         sorted(rng.sample(allm, args.per_module), key=lambda m: m.line))
+        # round robin over the modules: a run stopped early still covers all of them
+        for i in range(max(map(len, picks), default=0)):
+            mutants += [p[i] for p in picks if i < len(p)]
     tmp = make_copy()
     base = run_tests(tmp, sorted({t for m in TARGETS.values() for t in m[1] if t.startswith("tests")}), 1800)
     if base[0] != "survived":
@@ -299,6 +302,7 @@ def main(argv=None):
             finally:
                 path.write_text(orig)
             rows.append((m, outcome, dt, detail))
+            write_report(rows, counts, args, time.perf_counter() - t_all, quiet=True)
             print(f"[{i + 1}/{len(mutants)}] {outcome:17s} {dt:6.1f} s  {m.module}:{m.line} {m.description}",
                   flush=True)
     finally:
@@ -309,11 +313,15 @@ def main(argv=None):
     return 0 if named_ok else 1
 
 
-def write_report(rows, counts, args, wall):
+def _head():
+    return subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout.strip()
+
+
+def write_report(rows, counts, args, wall, quiet=False):
     gen = [r for r in rows if not r[0].named]
     killed = [r for r in gen if r[1].startswith("killed")]
     lines = ["# Mutation check", "",
-             f"Committed tree (HEAD), {len(rows)} mutants, wall time {wall / 60:.1f} min; "
+             f"Committed tree (HEAD {_head()[:10]}), {len(rows)} mutants, wall time {wall / 60:.1f} min; "
              f"generated mutants per module: {args.per_module or 'all'} of "
              + ", ".join(f"{Path(k).name} {v}" for k, v in counts.items()) + f" (seed {args.seed}).", ""]
     if gen:
@@ -329,7 +337,8 @@ def write_report(rows, counts, args, wall):
         desc = ("**named**: " if m.named else "") + m.description.replace("|", "\\|")
         lines.append(f"| {m.module}:{m.line} {desc} | {o} | {dt:.0f} | {detail.replace('|', '/')} |")
     Path(args.out).write_text("\n".join(lines) + "\n")
-    print("\n".join(lines[:12]))
+    if not quiet:
+        print("\n".join(lines[:12]))
 
 
 if __name__ == "__main__":
