@@ -25,7 +25,7 @@ multiplied by the base radii in the torque equations (see docs/model.md).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from fractions import Fraction
 from typing import Callable, Sequence
 
