@@ -15,6 +15,7 @@ import re
 import signal
 import sys
 import tempfile
+import threading
 from pathlib import Path
 
 from .errors import (Interrupted, MgtoolError, ModelError, OperatingPointError, ParameterError,
@@ -291,8 +292,51 @@ def _hint_suffix(message: str) -> str:
     return f" (on the command line: {'; '.join(opts)})" if opts else ""
 
 
-def _on_sigterm(signum, frame):
-    raise Interrupted("terminated (SIGTERM)", signum)
+class _Signals:
+    """Ctrl-C and SIGTERM during a command: raise :class:`Interrupted` in
+    the main thread.  A library may catch that exception inside a callback
+    (CasADi turns it into a solver failure, or carries on); so the signal is
+    also recorded, any outcome after it is reported as the interruption, and
+    if the command has not ended ``grace`` s after the first signal the
+    process ends with the one-line message (exit 128 + signal)."""
+
+    def __init__(self, grace: float = 5.0):
+        self.grace, self.seen, self.timer, self.old, self.stream = grace, None, None, {}, None
+
+    @staticmethod
+    def describe(signum):
+        return "interrupted (Ctrl-C)" if signum == signal.SIGINT else f"terminated ({signal.Signals(signum).name})"
+
+    def handler(self, signum, frame):
+        if self.seen is None:
+            self.seen = signum
+            self.timer = threading.Timer(self.grace, self._force_exit, (signum,))
+            self.timer.daemon = True
+            self.timer.start()
+        raise Interrupted(self.describe(signum), signum)
+
+    def _force_exit(self, signum):
+        msg = f"\rmgtool: {self.describe(signum)}; stopped inside the solver library, nothing was written\n"
+        try:
+            (self.stream or sys.__stderr__).write(msg)
+            (self.stream or sys.__stderr__).flush()
+        finally:
+            os._exit(128 + signum)
+
+    def install(self):
+        if threading.current_thread() is not threading.main_thread():
+            return self
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            if signal.getsignal(sig) is signal.SIG_IGN:
+                continue  # started with the signal ignored (nohup, a background job): keep it so
+            self.old[sig] = signal.signal(sig, self.handler)
+        return self
+
+    def restore(self):
+        if self.timer is not None:
+            self.timer.cancel()
+        for sig, h in self.old.items():
+            signal.signal(sig, h)
 
 
 @contextlib.contextmanager
@@ -363,14 +407,12 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("mgtool: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
-    old_term = None
-    if threading_main():
-        old_term = signal.signal(signal.SIGTERM, _on_sigterm)
+    signals = _Signals().install()
     code, message, library = 0, None, ""
     user_err = sys.stderr
     try:
         with _streams_with_library_output_captured() as (out, err, captured):
-            user_err = err
+            user_err = signals.stream = err
             json_stdout = getattr(args, "json", None) == "-"
             quiet = getattr(args, "quiet", False)
             human = open(os.devnull, "w") if quiet else (err if json_stdout else out)
@@ -391,11 +433,18 @@ def main(argv=None) -> int:
                 code, message = 1, f"mgtool: failed: {e}{_hint_suffix(str(e))}{_native_note(captured())}"
             except MgtoolError as e:
                 code, message = 1, f"mgtool: failed: {e}{_native_note(captured())}"
+            except Exception:
+                if signals.seen is None:
+                    raise
+                code = 128 + signals.seen  # a library's own error after the signal: reported below
             finally:
                 set_json_stream(None)
                 set_progress_stream(None)
                 if quiet:
                     human.close()
+            if signals.seen is not None and code != 128 + signals.seen:
+                # the signal came while a library was running and was turned into another outcome
+                code, message = 128 + signals.seen, f"mgtool: {signals.describe(signals.seen)}; nothing was written"
             if not message and not quiet:
                 library = captured()
             if message:
@@ -408,14 +457,8 @@ def main(argv=None) -> int:
         code = EXIT_INTERRUPTED
         print("mgtool: interrupted (Ctrl-C)", file=user_err if not user_err.closed else sys.stderr)
     finally:
-        if old_term is not None:
-            signal.signal(signal.SIGTERM, old_term)
+        signals.restore()
     return code
-
-
-def threading_main() -> bool:
-    import threading
-    return threading.current_thread() is threading.main_thread()
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -19,6 +19,7 @@ only).  When progress is off every one of these costs nothing.
 from __future__ import annotations
 
 import contextlib
+import os
 import sys
 import threading
 
@@ -52,16 +53,27 @@ def progress_enabled(stream=None) -> bool:
         return False
 
 
+def _columns(stream) -> int:
+    """Width of the terminal behind ``stream`` (a new pseudo-terminal reports
+    0 columns, on which tqdm would draw nothing: then $COLUMNS or 100)."""
+    import shutil
+    try:
+        n = os.get_terminal_size(stream.fileno()).columns
+    except (AttributeError, OSError, ValueError):
+        n = 0
+    return n if n > 0 else shutil.get_terminal_size((100, 24)).columns
+
+
 class _Bar:
     """A tqdm bar, or nothing when progress is off."""
 
-    def __init__(self, desc, total, unit, initial, stream, enabled):
+    def __init__(self, desc, total, unit, initial, stream, enabled, bar_format=None):
         self._tqdm = None
         if enabled if enabled is not None else progress_enabled(stream):
             from tqdm import tqdm
-            self._tqdm = tqdm(total=total, desc=desc, unit=unit, initial=initial,
-                              file=stream or _default_stream(), dynamic_ncols=True, leave=False,
-                              mininterval=0.2)
+            stream = stream or _default_stream()
+            self._tqdm = tqdm(total=total, desc=desc, unit=unit, initial=initial, file=stream,
+                              ncols=_columns(stream), leave=False, mininterval=0.2, bar_format=bar_format)
 
     def update(self, n: int = 1) -> None:
         if self._tqdm is not None:
@@ -89,13 +101,13 @@ class _Bar:
 
 @contextlib.contextmanager
 def bar(desc: str, total: int | None = None, unit: str = "it", initial: int = 0, stream=None,
-        enabled: bool | None = None):
+        enabled: bool | None = None, bar_format: str | None = None):
     """A progress bar with the time left (tqdm) while the block runs.
 
     ``enabled=None``: on when :func:`progress_enabled`.  The bar is removed
     when the block ends (also on an exception)."""
     b = _Bar(desc, total, unit, initial, stream, None if enabled is None else enabled and
-             progress_enabled(stream))
+             progress_enabled(stream), bar_format)
     try:
         yield b
     finally:
@@ -113,7 +125,8 @@ def callback(b: _Bar):
 def activity(desc: str, enabled: bool = True, interval: float = 0.5, stream=None):
     """Elapsed time of work that reports no count (refreshed every
     ``interval`` s by a daemon thread)."""
-    with bar(desc, None, "s", stream=stream, enabled=enabled) as b:
+    with bar(desc, None, "s", stream=stream, enabled=enabled,
+             bar_format="{desc}: {elapsed} elapsed{postfix}") as b:
         if b._tqdm is None:
             yield b
             return

@@ -834,11 +834,14 @@ def _run_locked(study, out, meta, lock, executor, workers, progress, checkpoint,
             write_dataset(assemble(study, records, meta), out)
             last_ck = time.perf_counter()
 
-    old_term = None
+    old_handlers = {}
     if threading.current_thread() is threading.main_thread():
-        def _term(signum, frame):
-            raise Interrupted("terminated (SIGTERM)", signum)
-        old_term = signal.signal(signal.SIGTERM, _term)
+        def _stop(signum, frame):
+            raise Interrupted("interrupted (Ctrl-C)" if signum == signal.SIGINT else "terminated (SIGTERM)",
+                              signum)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            if signal.getsignal(sig) is not signal.SIG_IGN:
+                old_handlers[sig] = signal.signal(sig, _stop)
     interrupted = None
     try:
         if todo:
@@ -866,8 +869,8 @@ def _run_locked(study, out, meta, lock, executor, workers, progress, checkpoint,
     except KeyboardInterrupt as e:
         interrupted = e
     finally:
-        if old_term is not None:
-            signal.signal(signal.SIGTERM, old_term)
+        for sig, h in old_handlers.items():
+            signal.signal(sig, h)
         if own_client:
             client.close()
         prog.close()
