@@ -640,13 +640,20 @@ def static_equilibrium(model, p: ParameterSet, w_ref: float, t0: float = 0.0,
         q = np.zeros(len(unknown))
         # scale of the accelerations: the unbalanced ones at zero twist
         scale = max(np.max(np.abs(acc(q))) if len(q) else 0.0, 1e-300)
-        for _ in range(30):  # Newton: the equations are linear within one mode
-            r = acc(q)
-            if len(q) == 0 or np.max(np.abs(r)) < 1e-13 * scale:
+        for _ in range(4):  # until the mesh phases the twists imply are those solved in
+            for _ in range(30):  # Newton: the equations are linear within one mode
+                r = acc(q)
+                if len(q) == 0 or np.max(np.abs(r)) < 1e-13 * scale:
+                    break
+                q = q - np.linalg.solve(jac(q), r)
+            xx = full(q)
+            dd = model.initial_mode(xx, p, t0, w_ref)
+            same = np.all(dd[0::ND] == d[0::ND]) and np.all(dd[1::ND] == d[1::ND])
+            if same or mesh_stiffness is not None:
                 break
-            q = q - np.linalg.solve(jac(q), r)
-        xx = full(q)
-        dd = model.initial_mode(xx, p, t0, w_ref)
+            # a prescribed drive lets the driving gear's static twist carry it
+            # into another stiffness phase: solve again in that phase
+            d[0::ND], d[1::ND] = dd[0::ND], dd[1::ND]
         g = model.eval_guards(t0, xx, p, d, w_ref)[0]
         touching = np.all(np.abs(g[2::4] if contact == DRIVE else g[3::4]) < 1e-15)
         if touching:  # no load through the mesh: the flank just touches

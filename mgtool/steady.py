@@ -77,9 +77,12 @@ def _shape(model, ratios, x):
 @dataclass(frozen=True)
 class SectionState:
     """A state at a Poincare section, free of the frame: twists relative to
-    the first mesh's driving body (its angle set to 0) and absolute speeds."""
+    the first mesh's driving body (its angle set to 0) and absolute speeds;
+    with the Newton Jacobian of the section map there when it came from a
+    steady state (a warm start then reuses both)."""
     twist: np.ndarray
     speed: np.ndarray
+    jacobian: np.ndarray | None = field(default=None, repr=False, compare=False)
 
     @classmethod
     def from_state(cls, model, ratios, x, w_ref):
@@ -378,7 +381,8 @@ class SteadyState:
     def section_state(self) -> SectionState:
         """State at the start of the analysed cycles (to warm-start a neighbour)."""
         sol = self.solution
-        return SectionState.from_state(sol._model, sol._model.ratios(sol.params), sol.x[0], sol.w_ref)
+        s = SectionState.from_state(sol._model, sol._model.ratios(sol.params), sol.x[0], sol.w_ref)
+        return SectionState(s.twist, s.speed, self.jacobian)
 
     def summary(self, mesh: str | None = None) -> dict:
         """Mesh-force statistics (N) and separation over the analysed cycles
@@ -531,7 +535,8 @@ def steady_state(model, p: ParameterSet, options: SolverOptions = SolverOptions(
         Start state on the section (a neighbour's ``section_state()``);
         default the static equilibrium.
     jacobian : ndarray, optional
-        A neighbour's ``SteadyState.jacobian`` (warm start of Newton).
+        A neighbour's ``SteadyState.jacobian`` (warm start of Newton);
+        default the one ``start`` carries, if any.
     max_periods, min_periods, max_period_multiple
         Run-in limits: at most ``max_periods`` sections (0: analyse the
         first sections from the start state as they are, no run-in and no
@@ -569,6 +574,8 @@ def steady_state(model, p: ParameterSet, options: SolverOptions = SolverOptions(
     smap = _section_map(sim, ncyc)
     smap.calls = smap.steps = 0
     note, nres, runs = "", None, 0
+    if jacobian is None and start is not None:
+        jacobian = start.jacobian
     if method == "newton" and max_periods > 0:
         y0 = coords.to_section(x0, w)
         J0 = jacobian if jacobian is not None and np.shape(jacobian) == (len(y0), len(y0)) else \
