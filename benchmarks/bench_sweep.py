@@ -11,8 +11,9 @@ What is compared
   temporary directory.  Timed end to end: pool start-up (each worker builds
   the model and its MarginAnalysis once), every point, the atomic per-point
   records and the final netCDF file.
-* serial: the same points through :func:`mgtool.sweep.compute_point` in a
-  plain loop in this process (model built once, no files).
+* serial: the same tasks (runs of up to ``WARM_RUN`` grid neighbours, each
+  warm-started from the one before) through :func:`mgtool.sweep.compute_run`
+  in a plain loop in this process (model built once, no files).
 
 Printed: wall time and points per second of each, their ratio, and whether
 the values agree (they are computed by the same deterministic code, so
@@ -28,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mgtool.sweep import Study, compute_point, parse_axis, run_sweep
+from mgtool.sweep import Study, compute_run, parse_axis, run_sweep, warm_runs
 
 
 def main():
@@ -52,8 +53,10 @@ def main():
     if args.skip_serial:
         return
     t0 = time.perf_counter()
-    recs = [compute_point(study.model, study.options, study.tol, (), ("J_l",), (q,), study.compute, i)
-            for i, q in enumerate(axis.values)]
+    # the same tasks (runs of warm-started neighbours) in a plain loop
+    recs = [r for run, warm in warm_runs(study, range(len(axis.values)), {})
+            for r in compute_run(study.model, study.options, study.tol, (), ("J_l",),
+                                 [(axis.values[i],) for i in run], study.compute, run, warm)]
     t_ser = time.perf_counter() - t0
     print(f"serial loop in this process: {t_ser:.2f} s, {args.points / t_ser:.2f} points/s")
     print(f"ratio serial / sweep wall time: {t_ser / t_par:.2f} (ideal {args.workers})")

@@ -684,9 +684,16 @@ def simulate(model, p: ParameterSet, t_end: float, options: SolverOptions = Solv
     return Solution.from_run(sim, p, w, run, "ok", f"integrated to t = {t_end:g} s", stats)
 
 
-# the steady state lives in mgtool.steady; re-exported here for existing imports
-from .steady import (SectionState, SteadyState, steady_simulator, steady_state,  # noqa: E402,F401
-                     _shape)
+# the steady state lives in mgtool.steady; its names resolve here too, for
+# existing imports (on first use: mgtool.steady imports this module)
+_FROM_STEADY = ("SectionState", "SteadyState", "steady_simulator", "steady_state", "_shape")
+
+
+def __getattr__(name):
+    if name in _FROM_STEADY:
+        from . import steady
+        return getattr(steady, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 class _CallableModule(type(math)):

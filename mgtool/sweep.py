@@ -21,10 +21,16 @@ ProcessPoolExecutor`, one model build and one :class:`~mgtool.margins.
 MarginAnalysis` per worker, built in the initializer) or on a Dask
 distributed cluster (``executor="dask://HOST:PORT"``, ``"tcp://..."`` or a
 scheduler file); there the same per-worker cache is built on first use.
-Each point starts from the static equilibrium (never warm-started from a
-neighbour, whose availability would depend on the execution order), and
-CVODES runs single-threaded, so a point's values are bit-for-bit the same
-whichever process computes it.
+Warm starts.  A task is a run of up to ``WARM_RUN`` neighbouring points of a
+grid line (the last axis); each point's Newton steady state starts from the
+one before it (its section state and Newton Jacobian, stored in the point's
+record), the first of a block from the static equilibrium.  Which points form
+a block is fixed by the study, never by the execution order or the executor,
+and a resumed block starts from the stored record of its predecessor exactly
+as the uninterrupted run did; CVODES runs single-threaded.  So a point's
+values are bit-for-bit the same whichever process computes it, in whatever
+order, after however many interruptions (tests/test_sweep.py); against a
+cold start they differ only within the steady-state tolerance.
 
 The xarray/h5netcdf/dask imports are deferred: ``pip install mgtool[sweep]``.
 """
@@ -370,12 +376,16 @@ def _trace(index: int):
 
 
 def compute_point(model_spec: str, options: SolverOptions, tol: float, base: dict, names: Sequence[str],
-                  values: Sequence[float], compute: Sequence[str], index: int = -1) -> dict:
+                  values: Sequence[float], compute: Sequence[str], index: int = -1,
+                  warm: dict | None = None) -> dict:
     """Evaluate one point; never raises for a computation that fails.
 
     Returns a record ``{"index", "status", "error", "wall_time", "values":
-    {quantity: float}, "strings": {quantity: str}}`` (SI units, see the
-    ``*_VARS`` tables).  With the environment variable
+    {quantity: float}, "strings": {quantity: str}, "warm": ...}`` (SI units,
+    see the ``*_VARS`` tables).  ``warm`` (a neighbour's record's ``"warm"``:
+    its section state and Newton Jacobian) starts the steady state from the
+    neighbour's orbit; the record's own ``"warm"`` is that of this point.
+    With the environment variable
     ``MGTOOL_SWEEP_TRACE`` set to a file, a line ``index pid`` is appended
     when the computation starts (the tests count recomputations with it).
     """
@@ -385,7 +395,8 @@ def compute_point(model_spec: str, options: SolverOptions, tol: float, base: dic
     try:
         model, an = _analysis(model_spec, options)
         p = model.default_params().replace(**dict(base)).replace(**dict(zip(names, values)))
-        ss = an.steady(p, tol=tol)
+        ss = an.steady(p, tol=tol, start=_warm_state(warm))
+        warm = _warm_record(ss)
         if "steady" in compute:
             s = ss.summary(model.meshes[0].name)
             vals.update(mesh_force_min=s["min"], mesh_force_max=s["max"], mesh_force_mean=s["mean"],
@@ -408,9 +419,71 @@ def compute_point(model_spec: str, options: SolverOptions, tol: float, base: dic
                         floquet_stable=float(bool(orb.floquet.stable)))
         status, err = "ok", ""
     except Exception as e:  # noqa: BLE001 - any failure is recorded, the study goes on
-        status, err = "failed", f"{type(e).__name__}: {e}"
+        status, err, warm = "failed", f"{type(e).__name__}: {e}", None
     return {"index": int(index), "status": status, "error": err, "values": vals, "strings": strs,
-            "wall_time": time.perf_counter() - t0}
+            "wall_time": time.perf_counter() - t0, "warm": warm}
+
+
+#: points of a grid line computed in a row by one task, each warm-started
+#: from the one before it (its section state and Newton Jacobian)
+WARM_RUN = 8
+
+
+def _warm_record(ss) -> dict | None:
+    """The warm start a steady state offers its neighbour, as plain JSON
+    (floats round-trip exactly), or None when not finite."""
+    s = ss.section_state()
+    rec = {"twist": s.twist.tolist(), "speed": s.speed.tolist(),
+           "jacobian": None if s.jacobian is None else np.asarray(s.jacobian).tolist()}
+    vals = np.r_[s.twist, s.speed, np.ravel(s.jacobian) if s.jacobian is not None else []]
+    return rec if np.all(np.isfinite(vals)) else None
+
+
+def _warm_state(warm: dict | None):
+    if not warm:
+        return None
+    from .steady import SectionState
+    J = None if warm.get("jacobian") is None else np.array(warm["jacobian"], float)
+    return SectionState(np.array(warm["twist"], float), np.array(warm["speed"], float), J)
+
+
+def compute_run(model_spec: str, options: SolverOptions, tol: float, base: dict, names: Sequence[str],
+                values: Sequence[Sequence[float]], compute: Sequence[str], indices: Sequence[int],
+                warm: dict | None = None) -> list[dict]:
+    """Consecutive points of a grid line, each warm-started from the record
+    of the one before (the first from ``warm``, a done predecessor's, or
+    cold).  Which points form a run depends on the study alone
+    (:func:`warm_runs`), so the values do not depend on the execution order,
+    the executor or an interruption: a resumed run starts from the stored
+    ``warm`` of its predecessor, exactly as the uninterrupted run did."""
+    out = []
+    for i, v in zip(indices, values):
+        rec = compute_point(model_spec, options, tol, base, names, v, compute, i, warm)
+        warm = rec["warm"]
+        out.append(rec)
+    return out
+
+
+def warm_runs(study: "Study", todo: Sequence[int], records: dict) -> list[tuple[list[int], dict | None]]:
+    """The tasks of a study: runs of consecutive missing points within one
+    block of ``WARM_RUN`` points of a grid line (the last axis), each with the
+    warm start of its done predecessor in the block, if any.  A list of points
+    (not a grid) has no neighbours: one point per task, cold."""
+    if not study.is_grid:
+        return [([i], None) for i in todo]
+    L = study.shape[-1]
+
+    def block(i):
+        return i // L, (i % L) // WARM_RUN
+
+    tasks = []
+    for i in sorted(todo):
+        if tasks and tasks[-1][0][-1] == i - 1 and block(i - 1) == block(i):
+            tasks[-1][0].append(i)
+            continue
+        prev = records.get(i - 1) if i > 0 and block(i - 1) == block(i) else None
+        tasks.append(([i], prev.get("warm") if prev else None))
+    return tasks
 
 
 def _margins(an, p, ss, strs) -> dict:
@@ -469,7 +542,7 @@ def _local_init(model_spec, options, parent_pid=None, inherited_fds=()):
 
 
 def _local_task(args):
-    return compute_point(*args)
+    return compute_run(*args)
 
 
 # ------------------------------------------------------------------ storage
@@ -820,8 +893,9 @@ def _run_locked(study, out, meta, lock, executor, workers, progress, checkpoint,
     last_ck = time.perf_counter()
     names = study.varied
     base = tuple(sorted(study.base.items()))
-    args = [(study.model, study.options, study.tol, base, names, allpts[i], tuple(study.compute), i)
-            for i in todo]
+    # runs of neighbouring grid points, each warm-started from the one before
+    args = [(study.model, study.options, study.tol, base, names, [allpts[i] for i in run],
+             tuple(study.compute), run, warm) for run, warm in warm_runs(study, todo, records)]
 
     def finish(rec):
         nonlocal last_ck
@@ -847,21 +921,23 @@ def _run_locked(study, out, meta, lock, executor, workers, progress, checkpoint,
         if todo:
             if client is not None:
                 from distributed import as_completed as dask_completed
-                futs = [client.submit(compute_point, *a, pure=False) for a in args]
+                futs = [client.submit(compute_run, *a, pure=False) for a in args]
                 try:
                     for f in dask_completed(futs):
-                        finish(f.result())
+                        for rec in f.result():
+                            finish(rec)
                 finally:
                     client.cancel([f for f in futs if not f.done()])
             else:
                 nw = int(executor.split(":", 1)[1]) if executor.startswith("local:") else \
                     (workers or min(2, os.cpu_count() or 1))
-                ex = ProcessPoolExecutor(min(nw, len(todo)), initializer=_local_init,
+                ex = ProcessPoolExecutor(min(nw, len(args)), initializer=_local_init,
                                          initargs=(study.model, study.options, os.getpid(), (lock.fd,)))
                 try:
                     futs = [ex.submit(_local_task, a) for a in args]
                     for f in as_completed(futs):
-                        finish(f.result())
+                        for rec in f.result():
+                            finish(rec)
                 except BaseException:
                     _stop_pool(ex)
                     raise

@@ -3,7 +3,8 @@
 A 3 x 2 grid (J_l x T_l) with steady state and margins: every point of the
 dataset, looked up by its coordinates, must equal ``steady_state`` /
 ``MarginAnalysis.margins`` called directly with those parameter values
-(the sweep claims bit-for-bit results whichever process computes a point;
+(warm-started from the grid line's previous point, as the sweep does; the
+sweep claims bit-for-bit results whichever process computes a point;
 compared at 1e-12 relative).  The mean mesh force depends on T_l alone
 (T_l / r_b2, a balance law), which pins the T_l coordinate of every point
 independently of the code; a transposed or shuffled grid fails both checks.
@@ -66,7 +67,13 @@ def test_point_equals_the_direct_call(study, analysis, J, T):
     st, ds = study
     pt = ds.sel(J_l=J, T_l=T)
     p = analysis.model.default_params().replace(J_l=J, T_l=T)
-    ss = analysis.steady(p, tol=st.tol)
+    # the sweep computes a grid line's points in a row, each warm-started from
+    # the one before (mgtool.sweep.warm_runs): do the same, then the values
+    # are bit-for-bit those of the sweep
+    start = None
+    for T_prev in T_L[:T_L.index(T)]:
+        start = analysis.steady(p.replace(T_l=T_prev), tol=st.tol, start=start).section_state()
+    ss = analysis.steady(p, tol=st.tol, start=start)
     s = ss.summary()
     for key, name in (("min", "mesh_force_min"), ("max", "mesh_force_max"), ("mean", "mesh_force_mean"),
                       ("rms", "mesh_force_rms")):

@@ -1,0 +1,41 @@
+"""Warm starts along grid lines: which points form a task, and values that
+agree with cold steady states to the steady-state tolerance."""
+import math
+
+import numpy as np
+import pytest
+
+from mgtool.loading import load_model
+from mgtool.steady import steady_state
+from mgtool.sweep import WARM_RUN, Study, compute_run, parse_axis, warm_runs
+
+
+def test_runs_follow_grid_lines_and_resume_from_the_stored_predecessor():
+    study = Study("paper_4dof", {}, (parse_axis("T_l=lin:15:25:2"), parse_axis(f"J_l=geom:1e-4:1e-3:{WARM_RUN + 2}")))
+    L = WARM_RUN + 2
+    runs = warm_runs(study, range(2 * L), {})
+    # per grid line: one block of WARM_RUN points and one of 2, never across lines
+    assert [r for r, _ in runs] == [list(range(0, WARM_RUN)), [WARM_RUN, WARM_RUN + 1],
+                                    list(range(L, L + WARM_RUN)), [L + WARM_RUN, L + WARM_RUN + 1]]
+    assert all(w is None for _, w in runs)
+    # after an interruption: point 3 is missing, 2 is done: the task starts at
+    # 3 from 2's stored warm start; a missing block start starts cold
+    done = {i: {"warm": {"tag": i}} for i in range(2 * L) if i not in (0, 3, 4)}
+    runs = warm_runs(study, [0, 3, 4], done)
+    assert runs == [([0], None), ([3, 4], {"tag": 2})]
+    # a list of points has no neighbours
+    pts = Study("paper_4dof", {}, names=("J_l",), points=((1e-4,), (2e-4,)))
+    assert warm_runs(pts, [0, 1], {}) == [([0], None), ([1], None)]
+
+
+def test_warm_started_values_agree_with_cold_steady_states():
+    model = load_model("paper_4dof")
+    J = np.geomspace(3e-4, 4e-4, 4)
+    recs = compute_run("paper_4dof", Study().options, 1e-8, (), ("J_l",), [(q,) for q in J],
+                       ("steady",), list(range(len(J))))
+    assert all(r["status"] == "ok" and r["warm"] is not None for r in recs)
+    for q, r in zip(J, recs):
+        s = steady_state(model, model.default_params().replace(J_l=q), tol=1e-8).summary()
+        for k in ("min", "max", "mean", "rms"):
+            assert r["values"][f"mesh_force_{k}"] == pytest.approx(s[k], rel=1e-7)
+        assert math.isfinite(r["values"]["section_mismatch"]) and r["values"]["section_mismatch"] < 1e-8
