@@ -31,7 +31,9 @@ Timing.  In-process figures are measured in CPU time of this process
 time: each is the best of ``--repeat`` runs, and the floor is re-measured
 right before each figure (best of ``repeat`` calls) and the pair's ratio
 printed.  The sweep and the search run on worker processes: they are
-timed in wall time against the wall-time floor (say so when quoting them).
+timed in wall time against the wall-time floor, and by the CPU time of all
+processes divided by the 2 workers against the CPU floor (what the wall time
+would be on 2 idle cores; on a busy machine the wall figures are inflated).
 """
 from __future__ import annotations
 
@@ -77,6 +79,13 @@ class Floor:
         self.steps = int(self.F.stats()["nsteps"])
         self.best = best
         return best
+
+
+def _cpu():
+    """CPU seconds of this process and of its finished children (workers)."""
+    import resource
+    a, b = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return a.ru_utime + a.ru_stime + b.ru_utime + b.ru_stime
 
 
 def best_of(fn, repeat, clock=time.process_time):
@@ -147,18 +156,22 @@ def main(argv=None):
         from mgtool.sweep import Study, parse_axis, run_sweep
         study = Study("paper_4dof", {}, (parse_axis("J_l=geom:5e-5:5e-2:400"),), compute=("steady", "margins"))
         with tempfile.TemporaryDirectory() as d:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), _cpu()
             run_sweep(study, Path(d) / "bench.nc", workers=2, progress=False, checkpoint=0)
-            t = time.perf_counter() - t0
+            t, c = time.perf_counter() - t0, _cpu() - c0
         fw = floors[3e-4].measure(args.repeat, time.perf_counter)
         rows.append(("400-point sweep, steady + margins, 2 workers (wall)", t, t / fw, 1000))
+        rows.append(("  the same, CPU of all processes / 2 (wall on 2 idle cores)", c / 2,
+                     c / 2 / floors[3e-4].measure(args.repeat), 1000))
     if args.critical:
         from mgtool.tspdr import critical_values
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), _cpu()
         critical_values()
-        t = time.perf_counter() - t0
+        t, c = time.perf_counter() - t0, _cpu() - c0
         fw = floors[3e-4].measure(args.repeat, time.perf_counter)
         rows.append(("mgtool critical (full Table 2 search, 2 processes, wall)", t, t / fw, 250))
+        rows.append(("  the same, CPU of all processes / 2 (wall on 2 idle cores)", c / 2,
+                     c / 2 / floors[3e-4].measure(args.repeat), 250))
     # start-up: CPU seconds of a fresh interpreter (children's rusage), target <= 0.25 s
     import resource
     import subprocess
