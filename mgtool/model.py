@@ -928,6 +928,8 @@ class HybridModel:
         The expression is compiled once (cached by identity: the model's own
         expressions live as long as the model), so a call costs ~10 us, not
         a symbolic substitution."""
+        if isinstance(expr, (int, float, np.integer, np.floating)):
+            return float(expr)
         if not isinstance(expr, ca.SX):
             return float(ca.evalf(ca.substitute(ca.SX(expr), self._p, ca.DM(p.vector()))))
         cache = self.__dict__.setdefault("_value_fns", {})
@@ -1016,8 +1018,7 @@ class HybridModel:
                 pos = y[f"{m.name}_position"]
                 d[ND * j] += np.floor(pos)
                 pos -= np.floor(pos)
-                ends = [float(ca.DM(ca.evalf(ca.substitute(ph.end, self._p, ca.DM(p.vector())))))
-                        for ph in m.phases]
+                ends = [self.value(ph.end, p) for ph in m.phases]
                 d[ND * j + 1] = int(np.searchsorted(ends, pos, side="right"))
                 g = self.eval_guards(t0, x0, p, d, w_ref)[0]
                 if g[4 * j + 2] > 0:

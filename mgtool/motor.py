@@ -50,6 +50,7 @@ from dataclasses import dataclass
 from typing import Callable, Mapping
 
 import casadi as ca
+import numpy as np
 
 from .errors import ModelError, OperatingPointError
 from .params import Parameter, ParameterTable, as_params
@@ -142,22 +143,16 @@ def operating_speed(model, p) -> float:
     b = model.builder
     pv = ca.DM(p.vector())
     if b.reference_speed is not None:
-        return float(ca.evalf(ca.substitute(b.reference_speed, b._p, pv)))
-    w = ca.SX.sym("w")
-    R = ca.SX(0.0)
+        return model.value(b.reference_speed, p)
+    w, R, Rf, ranges = _torque_balance(model)
     lo, hi = -math.inf, math.inf
-    for tq in model.torques:
-        g = model.ratio_expr[tq.body]
-        R += g * tq.torque(g * w)
-        if tq.stable_speed is not None:
-            a, c = tq.stable_speed()
-            a = float(ca.evalf(ca.substitute(a, b._p, pv))) / float(ca.evalf(ca.substitute(g, b._p, pv)))
-            c = float(ca.evalf(ca.substitute(c, b._p, pv))) / float(ca.evalf(ca.substitute(g, b._p, pv)))
+    if ranges is not None:
+        v = np.array(ranges(pv)).ravel()
+        for a, c in zip(v[0::2], v[1::2]):
             lo, hi = max(lo, min(a, c)), min(hi, max(a, c))
     if not math.isfinite(lo) or not math.isfinite(hi):
         raise OperatingPointError(
             f"model {model.name!r} declares no stable drive speed range; cannot find an operating point")
-    Rf = ca.Function("R", [w, b._p], [R])
     r = lambda v: float(Rf(v, pv))
     r_lo, r_hi = r(lo), r(hi)
     if r_lo * r_hi > 0:
@@ -169,6 +164,28 @@ def operating_speed(model, p) -> float:
             f"or it drives the motor (T_l < 0)" + _load_ranges(model, w, R, lo, hi, p))
     from scipy.optimize import brentq  # deferred: scipy.optimize costs ~0.4 s of import time
     return brentq(r, lo, hi, xtol=1e-14, rtol=1e-15, maxiter=200)
+
+
+def _torque_balance(model):
+    """The speed-reflected torque balance ``R(w, p)`` and the stable speed
+    ranges of the drive laws, compiled once per model: ``(w, R, Rf, ranges)``
+    with ``ranges(p)`` the ends ``(a, c)`` of every declared range (rad/s of
+    the reference), or ``None`` when no law declares one."""
+    hit = model.__dict__.get("_torque_balance")
+    if hit is None:
+        b = model.builder
+        w = ca.SX.sym("w")
+        R = ca.SX(0.0)
+        ends = []
+        for tq in model.torques:
+            g = model.ratio_expr[tq.body]
+            R += g * tq.torque(g * w)
+            if tq.stable_speed is not None:
+                a, c = tq.stable_speed()
+                ends += [a / g, c / g]
+        ranges = ca.Function("stable_ranges", [b._p], [ca.vertcat(*ends)]) if ends else None
+        hit = model.__dict__["_torque_balance"] = (w, R, ca.Function("R", [w, b._p], [R]), ranges)
+    return hit
 
 
 def _load_ranges(model, w, R, lo, hi, p) -> str:

@@ -28,6 +28,14 @@ PINNED = json.loads((Path(__file__).parent / "data" / "pinned.json").read_text()
 #: ~1e-9 (measured spread 2.2e-9, 9.6e-9 with rtol/tol halved): pinned at
 #: 1e-7 relative (10-50x the spread).
 SMOOTH_REL = 1e-7
+#: C lies in the tooth-separation regime (J_l 6.8e-3..1.03e-2), where the
+#: Newton steady state is verified to the search's periodicity tolerance only
+#: (event-located mismatch ~5e-9 after the mode-free iterates; the run-in
+#: used to converge past its tolerance); the lead time's slope there,
+#: 0.029 s per kg m^2, turns ~4e-11 s of lead-time noise into ~1.5e-7
+#: relative.  Measured: the full search 1.48e-7 from the pin, a narrow search
+#: 1e-9, the root at rtol 1e-12 / periodicity 1e-10 2e-10.  Pinned at 5e-7.
+SMOOTH_REL_SEPARATION = {"C": 5e-7}
 #: B and D: the lead time jumps at the root (a velocity maximum merges into
 #: the ramp), so the search bisects the jump; the root is known only to the
 #: final bracket (relative width 3.6e-6, 3.3e-6): pinned at that width.
@@ -54,7 +62,7 @@ def test_critical_values_are_pinned(critical, name):
     assert pin["spread_rel"] < 1e-8  # the data file itself is sane
     got = critical.values[name]
     assert got.converged, got.message
-    tol = JUMP_REL.get(name, SMOOTH_REL)
+    tol = JUMP_REL.get(name, SMOOTH_REL_SEPARATION.get(name, SMOOTH_REL))
     if name in JUMP_REL:
         assert tol >= bracket_rel(name)
     assert abs(got.value - pin["value"]) <= tol * pin["value"], (
