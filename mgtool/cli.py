@@ -316,7 +316,8 @@ class _Signals:
         raise Interrupted(self.describe(signum), signum)
 
     def _force_exit(self, signum):
-        msg = f"\rmgtool: {self.describe(signum)}; stopped inside the solver library, nothing was written\n"
+        msg = (f"\rmgtool: {self.describe(signum)}; the run did not stop within {self.grace:g} s (inside the "
+               f"solver library or waiting for worker processes) and was ended; nothing was written\n")
         try:
             (self.stream or sys.__stderr__).write(msg)
             (self.stream or sys.__stderr__).flush()
