@@ -290,3 +290,10 @@ def test_intersection_count_changes_and_consistency(critical):
     for k in "ABCD":
         c = critical.consistency[k]
         assert c["checked"] and c["count_changes"] is False, (k, c)
+    # the reported changes: from < to, "below" the counts at "from", "above" at "to"
+    at = {e.q: e.intersections for e in evs}
+    changes = critical.consistency["count_changes"]
+    assert len(changes) >= 4
+    for c in changes:
+        assert c["from"] < c["to"] and tuple(c["below"]) == at[c["from"]] and tuple(c["above"]) == at[c["to"]]
+        assert c["below"] != c["above"]

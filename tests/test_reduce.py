@@ -65,6 +65,15 @@ def test_eq8_maps_the_driven_gear_to_the_high_speed_side():
     assert_allclose(y, [x[0] - i * x[1], x[2] - i * x[3]], rtol=1e-14)
     y_cap = _eval(m, {"c": cap(m, "wheel")["cap"]}, x, p)
     assert_allclose(y_cap, [i * x[1]], rtol=1e-14)
+    # velocity and acceleration of CAP and CCCOI-RM are the same maps of the
+    # rates and of the accelerations (the model's own vector field)
+    c = cap(m, "wheel")
+    d = np.zeros(max(m.nd, 1)); d[2::4] = 1
+    acc = np.array(m.f_ode(0.3, x, p.vector(), d, 10.0)).ravel()[2:]
+    y = _eval(m, {"v": c["cap_velocity"], "a": c["cap_acceleration"],
+                  "ra": red["reduced_acceleration"]}, x, p)
+    assert abs(acc[1]) > 0  # the mesh is loaded at this state
+    assert_allclose(y, [i * x[3], i * acc[1], acc[0] - i * acc[1]], rtol=1e-13)
 
 
 def test_partitions_enumerates_all_complementary_splits(paper):

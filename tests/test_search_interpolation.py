@@ -1,0 +1,27 @@
+"""The interpolation step of the critical-value search (Fig. 10), exactly.
+
+The searches of ``test_search.py`` and ``test_pinned.py`` converge even with
+a wrong interpolant (the step is safeguarded), so a broken formula only
+costs evaluations; the mutation check (docs/testing.md) found that. Here
+the interpolant is checked where it is exact."""
+import math
+
+import pytest
+
+from mgtool.search import _interpolate
+
+
+def test_inverse_quadratic_is_exact_for_a_quadratic_inverse():
+    x_of_f = lambda f: 1.0 + 2.0 * f + 3.0 * f * f  # noqa: E731 - x as a quadratic in f: zero at x = 1
+    pts = [(x_of_f(f), f) for f in (-1.0, 0.5, 2.0)]
+    assert _interpolate(pts) == pytest.approx(1.0, abs=1e-14)
+    assert _interpolate(pts[::-1]) == pytest.approx(1.0, abs=1e-14)
+
+
+def test_secant_and_degenerate_cases():
+    assert _interpolate([(1.0, 2.0), (3.0, -2.0)]) == pytest.approx(2.0, abs=1e-15)
+    # three points with two equal values: falls back to the secant of the first two
+    assert _interpolate([(0.0, -1.0), (2.0, 1.0), (5.0, 1.0)]) == pytest.approx(1.0, abs=1e-15)
+    assert _interpolate([(0.0, math.nan), (1.0, 1.0), (2.0, -1.0)]) == pytest.approx(1.5, abs=1e-15)
+    assert _interpolate([(1.0, 1.0), (2.0, 1.0)]) is None
+    assert _interpolate([(1.0, 1.0)]) is None
