@@ -52,16 +52,19 @@ TARGETS = {
         ("MarginAnalysis.margins", "MarginAnalysis._fit", "MarginAnalysis._point", "MarginAnalysis.orbit",
          "MarginAnalysis._ramp_intervals", "MarginAnalysis._d_at", "MarginAnalysis.steady"),
         ["tests/test_margins.py", "tests/test_pinned.py::test_table2_margins_are_pinned",
-         "tests/test_pinned.py::test_eta_R_applies_where_L_precedes_D", "tests/test_pinned.py::test_motion_modes_of_fig6"]),
+         "tests/test_pinned.py::test_eta_R_applies_where_L_precedes_D", "tests/test_pinned.py::test_motion_modes_of_fig6",
+         "tests/test_readings.py"]),
     "mgtool/search.py": (
         ("find_zero", "_interpolate", "_x", "_q"),
-        ["tests/test_search.py", "tests/test_cli_success.py::test_critical_narrow_range_with_plot",
+        ["tests/test_search.py", "tests/test_search_interpolation.py",
+         "tests/test_cli_success.py::test_critical_narrow_range_with_plot",
          "tests/test_pinned.py::test_critical_values_are_pinned"]),
     "mgtool/tspdr.py": (
         ("evaluate", "motion_mode", "focus_split", "_eval_at", "_search_task", "critical_values",
          "count_changes", "_regimes"),
         ["tests/test_cli_success.py::test_critical_narrow_range_with_plot",
-         "tests/test_pinned.py::test_critical_values_are_pinned", "tests/test_margins.py"]),
+         "tests/test_pinned.py::test_critical_values_are_pinned",
+         "tests/test_pinned.py::test_intersection_count_changes_and_consistency", "tests/test_margins.py"]),
     "mgtool/reduce.py": (
         ("cccoi_rm", "cap", "cpp", "partition_trajectories", "partitions", "_check_partition"),
         ["tests/test_reduce.py", "tests/test_pinned.py::test_table2_margins_are_pinned"]),
@@ -271,10 +274,24 @@ def main(argv=None):
     ap.add_argument("--timeout", type=float, default=300.0, help="s per mutant")
     ap.add_argument("--out", default="mutation_report.md")
     ap.add_argument("--keep", action="store_true", help="keep the temporary copy")
+    ap.add_argument("--rerun", metavar="REPORT.md",
+                    help="run again only the generated mutants that survived in an earlier report")
     args = ap.parse_args(argv)
     mutants = named_mutants()
     counts = {}
-    if not args.named_only:
+    if args.rerun:
+        survived = set()
+        for ln in Path(args.rerun).read_text().splitlines():
+            cells = [c.strip() for c in ln.strip("|").split(" | ")]
+            if len(cells) >= 2 and cells[1] == "survived" and "**named**" not in cells[0]:
+                mod_line, desc = cells[0].split(" ", 1)
+                survived.add((mod_line.split(":")[0], desc.replace("\\|", "|")))
+        for mod in sorted({m for m, _ in survived}):
+            allm = generated_mutants(mod, TARGETS[mod][0])
+            counts[mod] = len(allm)
+            mutants += [m for m in allm if (m.module, m.description) in survived]
+        print(f"{len(survived)} survivors in {args.rerun}, {len(mutants) - len(NAMED)} found again", flush=True)
+    elif not args.named_only:
         rng = random.Random(args.seed)
         picks = []
         for mod in args.modules:
