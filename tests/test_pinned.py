@@ -297,3 +297,11 @@ def test_intersection_count_changes_and_consistency(critical):
     for c in changes:
         assert c["from"] < c["to"] and tuple(c["below"]) == at[c["from"]] and tuple(c["above"]) == at[c["to"]]
         assert c["below"] != c["above"]
+    # the regimes: the intervals between the critical values, with the counts seen inside
+    crit = sorted(critical.values[k].value for k in "ABCD")
+    edges = [evs[0].q] + crit + [evs[-1].q]
+    assert [(r["from"], r["to"]) for r in critical.regimes] == list(zip(edges, edges[1:]))
+    for r in critical.regimes:
+        inside = sorted({e.intersections for e in evs if r["from"] <= e.q <= r["to"]})
+        assert [(c["right"], c["left"]) for c in r["intersections"]] == inside
+        assert r["from"] <= r["representative"] <= r["to"]

@@ -25,3 +25,28 @@ def test_secant_and_degenerate_cases():
     assert _interpolate([(0.0, math.nan), (1.0, 1.0), (2.0, -1.0)]) == pytest.approx(1.5, abs=1e-15)
     assert _interpolate([(1.0, 1.0), (2.0, 1.0)]) is None
     assert _interpolate([(1.0, 1.0)]) is None
+
+
+def test_evaluation_budget_is_exact_and_keeps_the_bracket():
+    from mgtool.search import find_zero
+    root, calls = 0.37, []
+
+    def f(q):
+        calls.append(q)
+        return math.tanh(50 * (root - q))  # steep: needs many steps to reach xtol
+
+    r = find_zero(f, [0.1, 0.9], 0.0, 1.0, xtol=1e-12, log=False, max_evaluations=4)
+    assert not r.converged and r.status == "budget_exhausted" and math.isnan(r.value)
+    assert len(calls) == 4 == r.evaluations
+    a, b = r.bracket
+    assert a < root < b and a in calls and b in calls and f(a) > 0 > f(b)
+    # without a budget the same search converges
+    assert find_zero(f, [0.1, 0.9], 0.0, 1.0, xtol=1e-10, log=False).value == pytest.approx(root, abs=1e-9)
+
+
+@pytest.mark.parametrize("bad", [0, 2.5, -1])
+def test_bad_evaluation_budget(bad):
+    from mgtool.errors import SearchError
+    from mgtool.search import find_zero
+    with pytest.raises(SearchError, match="max_evaluations"):
+        find_zero(lambda q: q - 0.5, [], 0.0, 1.0, log=False, max_evaluations=bad)

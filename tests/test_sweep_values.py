@@ -78,3 +78,10 @@ def test_point_equals_the_direct_call(study, analysis, J, T):
         assert close(float(pt[f"eta_{k}"]), mg.eta[k]), (J, T, k)
         assert close(float(pt[f"lead_{k}"]), mg.lead[k]), (J, T, k)
         assert float(pt[f"uses_eta_R_{k}"]) == float(mg.uses_eta_R[k])
+
+
+def test_a_sample_of_one_point():
+    from mgtool.sweep import parse_range, sample_points
+    for method in ("lhs", "random"):
+        names, pts = sample_points(dict([parse_range("T_l=16:24")]), 1, method, seed=1)
+        assert names == ("T_l",) and len(pts) == 1 and 16 <= pts[0][0] <= 24
