@@ -298,3 +298,18 @@ def test_intersection_count_changes_and_consistency(critical):
     for k in "ABCD":
         c = critical.consistency[k]
         assert c["checked"] and c["count_changes"] is False, (k, c)
+    # the reported changes: from < to, "below" the counts at "from", "above" at "to"
+    at = {e.q: e.intersections for e in evs}
+    changes = critical.consistency["count_changes"]
+    assert len(changes) >= 4
+    for c in changes:
+        assert c["from"] < c["to"] and tuple(c["below"]) == at[c["from"]] and tuple(c["above"]) == at[c["to"]]
+        assert c["below"] != c["above"]
+    # the regimes: the intervals between the critical values, with the counts seen inside
+    crit = sorted(critical.values[k].value for k in "ABCD")
+    edges = [evs[0].q] + crit + [evs[-1].q]
+    assert [(r["from"], r["to"]) for r in critical.regimes] == list(zip(edges, edges[1:]))
+    for r in critical.regimes:
+        inside = sorted({e.intersections for e in evs if r["from"] <= e.q <= r["to"]})
+        assert [(c["right"], c["left"]) for c in r["intersections"]] == inside
+        assert r["from"] <= r["representative"] <= r["to"]
