@@ -231,6 +231,10 @@ class Simulator:
         # on the grid only what brackets crossings; the flow derivatives for
         # the interpolant are evaluated on demand, at the ends of an interval
         self._f_grid = ca.Function("on_grid", list(args), [ca.vertcat(G, td(G), E, td(E))]).map(N + 1)
+        # second time derivatives of guards and events, at the ends of the
+        # grid intervals that hold a crossing (the quintic Hermite of each)
+        self._f_g2 = ca.Function("guards_dd", list(args), [td(td(G))])
+        self._f_e2 = ca.Function("events_dd", list(args), [td(td(E))])
         self._f_flow = ca.Function("flow", list(args),
                                    [ca.vertcat(model._ode, Qe, td(model._ode), td(Qe))])
         self.extra = (model.output_function(extra), list(extra)) if extra else None
@@ -314,76 +318,72 @@ class Simulator:
             return (b[0] * self.Y[:, j] + b[1] * h * self.D1[:, j] + b[2] * h * h * self.D2[:, j]
                     + b[3] * self.Y[:, j + 1] + b[4] * h * self.D1[:, j + 1] + b[5] * h * h * self.D2[:, j + 1])
 
-    def _locate(self, fun, rows, win, ta, tb, t_guess):
-        """Zeros of the components ``rows`` of ``fun`` (values stacked over
-        their time derivatives) along the window's interpolant, each in its own
-        bracket ``[ta, tb]``, all at once: Newton with the exact time
-        derivative, bisection where Newton leaves the bracket.
+    def _locate(self, f_dd, rows, win, V, Vd, j, ta, tb, t_guess):
+        """Zeros of the rows ``rows`` of ``V`` (rates ``Vd``) on the grid, each
+        in its own bracket ``[ta, tb]`` inside grid interval ``j``, all at once.
 
-        The interpolant is quintic Hermite in the integrator's own grid values
-        and the exact first and second derivatives of the flow, so its error
-        is far below the integration tolerance at the default grid.  Returns
-        ``(t, Y, ok)``: times, states and quadratures (columns), and whether a
-        zero was found (the ends of a bracket may not change sign)."""
+        Each zero is a root of the quintic Hermite interpolant of the function
+        itself: its exact values, first and second time derivatives (``f_dd``,
+        evaluated at the interval ends in one mapped call) at both ends, so no
+        model function is called while iterating: Newton on the polynomial,
+        bisection where Newton leaves the bracket.  The interpolant's error is
+        far below the integration tolerance at the default grid (measured
+        against brute-force root finds, tests/test_events.py).  Returns ``(t,
+        Y, ok)``: times, states and quadratures there (quintic Hermite of the
+        state), and whether a zero was found."""
         o = self.opts
-        nx = self.model.nx
+        T = win.T
         rows = np.asarray(rows, int)
-        K = rows.size
-        cols = np.arange(K)
-        d, p, w = win.d, win.p, win.w
+        ends = np.unique(np.r_[j, j + 1])
+        A2 = self._eval_many(f_dd, T[ends], win.Y[:self.model.nx, ends], win.d, win.p, win.w)
+        pos = {e: k for k, e in enumerate(ends)}
+        k0 = np.array([pos[e] for e in j]); k1 = np.array([pos[e] for e in j + 1])
+        h = T[j + 1] - T[j]
+        v0, v1 = V[rows, j], V[rows, j + 1]
+        d0, d1 = Vd[rows, j] * h, Vd[rows, j + 1] * h
+        a0, a1 = A2[rows, k0] * h * h, A2[rows, k1] * h * h
+        dv = v1 - v0
+        c = np.array([v0, d0, 0.5 * a0, 10 * dv - 6 * d0 - 4 * d1 - 1.5 * a0 + 0.5 * a1,
+                      -15 * dv + 8 * d0 + 7 * d1 + 1.5 * a0 - a1, 6 * dv - 3 * d0 - 3 * d1 - 0.5 * a0 + 0.5 * a1])
 
-        def at(t):
-            Y = win(t)
-            V = self._eval_many(fun, t, Y[:nx], d, p, w)
-            half = V.shape[0] // 2
-            return Y, V[rows, cols], V[half + rows, cols]
+        def val(s):
+            return c[0] + s * (c[1] + s * (c[2] + s * (c[3] + s * (c[4] + s * c[5]))))
 
-        t = np.clip(t_guess, ta, tb)
-        done = np.zeros(K, bool)
-        bad = np.zeros(K, bool)
-        prev = np.full(K, np.inf)
-        Y = None
-        for it in range(o.max_newton):
-            Y, g, gd = at(t)
+        def slope(s):
+            return c[1] + s * (2 * c[2] + s * (3 * c[3] + s * (4 * c[4] + s * 5 * c[5])))
+
+        sa, sb = (ta - T[j]) / h, (tb - T[j]) / h
+        s = np.clip((t_guess - T[j]) / h, sa, sb)
+        stol = o.event_tol / h
+        done = np.zeros(rows.size, bool)
+        for _ in range(o.max_newton):
+            g, gd = val(s), slope(s)
             with np.errstate(divide="ignore", invalid="ignore"):
                 step = np.where(gd != 0, -g / gd, np.inf)
-            live = ~done & ~bad
-            conv = live & (np.abs(step) <= o.event_tol)
-            floor = live & (it >= 2) & (np.abs(step) >= 0.5 * np.abs(prev)) & (np.abs(step) < 1e3 * o.event_tol)
-            done |= conv | floor  # converged, or at the round-off floor
-            live = ~done & ~bad
-            t_new = t + step
-            leave = live & ~((ta <= t_new) & (t_new <= tb))
-            bad |= leave
-            move = live & ~leave
-            prev = np.where(move, step, prev)
+            done |= np.abs(step) <= stol
+            s_new = s + step
+            move = ~done & (s_new >= sa) & (s_new <= sb)
             if not move.any():
                 break
-            t = np.where(move, t_new, t)
+            s = np.where(move, s_new, s)
         ok = done.copy()
         rest = ~done
-        if rest.any():  # bisection inside the bracket
-            a, b = ta.copy(), tb.copy()
-            ga = at(a)[1]
-            gb = at(b)[1]
-            zero_a = rest & (ga == 0)
-            t = np.where(zero_a, a, t)
-            ok |= zero_a
-            bis = rest & ~zero_a & (np.sign(ga) != np.sign(gb))
-            for _ in range(200):
-                if not bis.any() or np.all((b - a)[bis] <= o.event_tol):
+        if rest.any():  # bisection on the polynomial inside the bracket
+            lo, hi = sa.copy(), sb.copy()
+            glo, ghi = val(lo), val(hi)
+            bis = rest & (np.sign(glo) != np.sign(ghi))
+            for _ in range(100):
+                if not np.any(bis & (hi - lo > stol)):
                     break
-                mid = 0.5 * (a + b)
-                gm = at(mid)[1]
-                left = bis & (np.sign(gm) == np.sign(ga))
-                a = np.where(left, mid, a)
-                ga = np.where(left, gm, ga)
-                b = np.where(bis & ~left, mid, b)
-            t = np.where(bis, 0.5 * (a + b), t)
+                mid = 0.5 * (lo + hi)
+                gm = val(mid)
+                left = np.sign(gm) == np.sign(glo)
+                lo, glo = np.where(bis & left, mid, lo), np.where(bis & left, gm, glo)
+                hi = np.where(bis & ~left, mid, hi)
+            s = np.where(bis, 0.5 * (lo + hi), s)
             ok |= bis
-        if not done.all():
-            Y = win(t)
-        return t, Y, ok
+        t = T[j] + s * h
+        return t, win(t), ok
 
     @staticmethod
     def _brackets(T, G, Gd, directions):
@@ -503,7 +503,7 @@ class Simulator:
                     keep = ~((np.asarray(arows)[r] == masked[0]) & (guess <= masked[1]))
                     r, j, ta, tb, guess = r[keep], j[keep], ta[keep], tb[keep], guess[keep]
                 if r.size:
-                    te_all, Ye, ok = self._locate(m.f_guard, np.asarray(arows)[r], win, ta, tb, guess)
+                    te_all, Ye, ok = self._locate(self._f_g2, np.asarray(arows)[r], win, G, Gd, j, ta, tb, guess)
                     if ok.any():
                         c = int(np.flatnonzero(ok)[np.argmin(te_all[ok])])
                         gi, direc, kind, nd = act[r[c]]
@@ -515,7 +515,7 @@ class Simulator:
                 keep = (guess > t + 1e-15) & (ta < tb) & (guess <= t_stop)
                 r, j, ta, tb, guess, sg = r[keep], j[keep], ta[keep], tb[keep], guess[keep], sg[keep]
                 if r.size:
-                    tl, Yl, ok = self._locate(self.f_ev, r, win, ta, tb, guess)
+                    tl, Yl, ok = self._locate(self._f_e2, r, win, E, Ed, j, ta, tb, guess)
                     for c in np.flatnonzero(ok & (tl > t + 1e-15) & (tl <= t_stop)):
                         events.append(_event(tl[c], self.ev_kinds[r[c]], Yl[:nx, c], m.mode_name(d), sg[c]))
                         if record:
