@@ -206,6 +206,22 @@ def study(name: str):
     return importlib.import_module(name)
 
 
+def floor_period(model, p) -> tuple[float | None, str]:
+    """The wall-time *floor period* of issue 7 (``benchmarks/bench_floor.py``:
+    one mesh period of the paper model by raw CVODES in one call, best of 15),
+    in s, with a note; ``(None, reason)`` when the benchmark is unavailable."""
+    bench = STUDIES.parent / "benchmarks"
+    try:
+        if str(bench) not in sys.path:
+            sys.path.insert(0, str(bench))
+        from bench_floor import Floor
+        from .simulate import SolverOptions
+        fl = Floor(model, p, SolverOptions())
+        return fl.measure(15, clock=time.perf_counter), f"{fl.steps} CVODES steps, best of 15 (wall)"
+    except (ImportError, MgtoolError, AttributeError, TypeError) as e:
+        return None, f"floor not measured ({type(e).__name__}: {e})"
+
+
 def commit() -> str:
     try:
         r = subprocess.run(["git", "rev-parse", "HEAD"], cwd=STUDIES.parent, capture_output=True,
@@ -618,6 +634,7 @@ def run(out, quick: bool = False, workers: int | None = None) -> dict:
         sections.append(fn())
         sections[-1].wall_time = time.perf_counter() - ts
     wall = time.perf_counter() - t0
+    floor, floor_note = floor_period(rep.model, rep.model.default_params())
     import casadi
     p = rep.model.default_params()
     params = ", ".join(f"{k} = {p[k]:.6g} {p.specs[k].unit}" for k in p)
@@ -625,6 +642,9 @@ def run(out, quick: bool = False, workers: int | None = None) -> dict:
               f"mode: {'quick (low resolution, for the tests)' if quick else 'full'}.",
               f"**Wall time {wall:.1f} s** (python {platform.python_version()}, casadi {casadi.__version__}); "
               "per section: " + ", ".join(f"{s.title.split(':')[0]} {s.wall_time:.1f} s" for s in sections) + ".",
+              (f"Wall time in floor periods (issue 7): {wall / floor:.0f} (floor {1e3 * floor:.2f} ms, "
+               f"{floor_note}, measured after the run)." if floor else f"Wall time in floor periods: - "
+               f"({floor_note})."),
               f"Model paper_4dof, default parameters (SI): {params}.",
               "Every number is SI (J_l in kg m^2, frequencies in Hz, forces in N); '-' marks a number that "
               "does not exist, with the reason."]
@@ -637,6 +657,7 @@ def run(out, quick: bool = False, workers: int | None = None) -> dict:
     (out / "report.md").write_text(md)
     (out / "report.html").write_text(page)
     data = {"commit": commit(), "quick": quick, "wall_time_s": wall, "params": dict(p),
+            "floor_period_s": num(floor, floor_note), "wall_time_floor_periods": num(floor and wall / floor, floor_note),
             "units": {"J_l": "kg m^2", "frequencies": "Hz", "force": "N", "wall_time_s": "s"},
             "sections": {s.anchor: {"title": s.title, "tables": [{"caption": t.caption, "header": t.header,
                                                                   "rows": jsonable(t.rows)} for t in s.tables],
