@@ -81,37 +81,21 @@ def int_at_least(lo: int):
     return parse
 
 
+_NEGATIVE_VALUE = re.compile(r"^-(\d|\.\d|inf|nan)", re.IGNORECASE)
+
+
 class Parser(argparse.ArgumentParser):
-    """argparse with one-line errors: ``mgtool: error: <what> (mgtool CMD --help)``."""
+    """argparse with one-line errors: ``mgtool: error: <what> (mgtool CMD --help)``,
+    and values such as ``-1e-3``, ``-1e-3:3e-2`` or ``-inf`` taken as values,
+    not options (argparse's own rule knows only ``-1`` and ``-1.5``)."""
+
+    def __init__(self, *args, **kw):
+        super().__init__(*args, **kw)
+        self._negative_number_matcher = _NEGATIVE_VALUE  # no mgtool option starts with a digit
 
     def error(self, message):
         self.exit(2, f"mgtool: error: {message} (see {self.prog} --help)\n")
 
-
-_NEGATIVE_VALUE = re.compile(r"^-(\d|\.\d|inf|nan)", re.IGNORECASE)
-
-
-def _join_negative_values(argv, parser):
-    """``--range -1e-3:3e-2`` -> ``--range=-1e-3:3e-2``: argparse takes a
-    value starting with '-' (other than a plain negative number) for an
-    option; values of single-argument options are joined to their option."""
-    single = set()
-    for p in [parser] + [sp for a in parser._actions if isinstance(a, argparse._SubParsersAction)
-                         for sp in a.choices.values()]:
-        for a in p._actions:
-            if a.option_strings and a.nargs is None and not isinstance(a, (argparse._StoreTrueAction,
-                                                                           argparse._StoreFalseAction)):
-                single.update(o for o in a.option_strings if o.startswith("--"))
-    out, i = [], 0
-    while i < len(argv):
-        tok = argv[i]
-        if tok in single and i + 1 < len(argv) and _NEGATIVE_VALUE.match(argv[i + 1]):
-            out.append(f"{tok}={argv[i + 1]}")
-            i += 2
-            continue
-        out.append(tok)
-        i += 1
-    return out
 
 
 def _common(sp):
@@ -400,7 +384,7 @@ def main(argv=None) -> int:
     from .jsonio import set_json_stream
     from .progress import set_progress, set_progress_stream
     ap = build_parser()
-    argv = _join_negative_values(list(sys.argv[1:] if argv is None else argv), ap)
+    argv = list(sys.argv[1:] if argv is None else argv)
     try:
         args = ap.parse_args(argv)
     except SystemExit as e:  # --help (0) or a usage error (2, one line already printed)

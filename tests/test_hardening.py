@@ -65,15 +65,15 @@ def test_bad_option_is_one_line_exit_2(capsys, tmp_path, monkeypatch, argv, need
     assert list(tmp_path.iterdir()) == []  # nothing written
 
 
-def test_negative_range_value_after_a_space_is_accepted_by_the_parser():
-    from mgtool.cli import _join_negative_values
+def test_negative_values_after_a_space_are_values():
+    import mgtool.cli_extra  # noqa: F401  (registers the sub-commands)
     ap = build_parser()
-    argv = _join_negative_values(["continue", "--param", "T_l", "--range", "-1e-3:3e-2"], ap)
-    assert argv[-1] == "--range=-1e-3:3e-2"
-    assert ap.parse_args(argv).range == "-1e-3:3e-2"
+    assert ap.parse_args(["continue", "--param", "T_l", "--range", "-1e-3:3e-2"]).range == "-1e-3:3e-2"
+    assert ap.parse_args(["modal", "--bounds", "-1e-3", "-inf"]).bounds == [-1e-3, -math.inf]
 
 
 def test_hints_name_options_the_cli_has():
+    import mgtool.cli_extra  # noqa: F401
     ap = build_parser()
     sim = next(a for a in ap._actions if a.dest == "command").choices["simulate"]
     known = set(sim._option_string_actions)
