@@ -42,5 +42,10 @@ def __getattr__(name):
     return value
 
 
+from . import display as _display  # noqa: E402  (reprs, tables, to_json of the results)
+
+_display.install()
+
+
 def __dir__():
     return sorted(set(globals()) | set(__all__))

@@ -66,6 +66,43 @@ def _config(args):
     return rd.config, rd.build_options(args.marker)
 
 
+def margins_document(model, p, config, mg, ss) -> dict:
+    """The document ``mgtool margins --json`` writes (before strict JSON):
+    the margins ``mg`` of the steady state ``ss`` at ``p`` with the reading
+    ``config``, their units and why an undefined margin is undefined."""
+    from . import __version__
+    data = {"mgtool_version": __version__, "model": model.name, "params": dict(p),
+            "param_units": {k: p.specs[k].unit for k in p}, "periodic": ss.periodic,
+            "state_names": list(model.state_names),
+            "units": {"eta": "1 (Eq. 9); rad/s where uses_eta_R (Eq. 10)", "points.t": "s",
+                      "points.delta": "rad", "points.velocity": "rad/s",
+                      "points.state": "rad, rad/s (state_names)", "fits.decay": "1/s",
+                      "lead_time": "s (t_alteration - t_point)"},
+            **mg.as_dict()}
+    why = margin_reasons(mg, config)
+    for key in ("eta", "eta_eq9_signed", "lead_time"):
+        data[key] = _with_reasons(data[key], why)
+    return data
+
+
+def critical_document(res, model_name: str) -> dict:
+    """The document ``mgtool critical --json`` writes (before strict JSON)
+    for the :class:`~mgtool.tspdr.CriticalAnalysis` ``res``."""
+    from . import __version__
+    unit = res.unit
+    data = res.as_dict()
+    data["critical"] = _with_reasons(data["critical"],
+                                     {k: f"{v.status}: {v.message}" for k, v in res.values.items()})
+    data["evaluations"] = [_evaluation_dict(e) for e in res.evaluations]
+    return {"mgtool_version": __version__, "model": model_name,
+            "units": {"critical": unit, "value": unit, "bracket": unit, "history": f"[{unit}, margin]",
+                      "regimes.from": unit, "regimes.to": unit, "wall_time": "s",
+                      "eta": "1 (Eq. 9); rad/s where uses_eta_R (Eq. 10)",
+                      "lead_time": "s (t_alteration - t_point)",
+                      "intersections": "count (right, left)"},
+            **data}
+
+
 def cmd_margins(args):
     from .margins import MarginAnalysis, load_for_reading, reading
     from .report import write_json
@@ -74,7 +111,8 @@ def cmd_margins(args):
     if build:
         model = load_for_reading(args.model, reading(args.reading), args.marker)
     an = MarginAnalysis(model, opts, config, mesh=args.mesh)
-    mg, ss = an.margins(p)
+    res = an.margins(p)
+    mg, ss = res.margins, res.steady
     print(f"margins at {', '.join(f'{k}={p[k]:g}' for k in p if k == 'J_l')}: "
           + "  ".join(f"eta_{k} = {v:.6g}{' (eta_R, rad/s)' if mg.uses_eta_R[k] else ''}"
                       for k, v in mg.eta.items()))
@@ -85,19 +123,7 @@ def cmd_margins(args):
     for n in mg.notes:
         print(f"  note: {n}")
     if args.json:
-        from . import __version__
-        data = {"mgtool_version": __version__, "model": model.name, "params": dict(p),
-                "param_units": {k: p.specs[k].unit for k in p}, "periodic": ss.periodic,
-                "state_names": list(model.state_names),
-                "units": {"eta": "1 (Eq. 9); rad/s where uses_eta_R (Eq. 10)", "points.t": "s",
-                          "points.delta": "rad", "points.velocity": "rad/s",
-                          "points.state": "rad, rad/s (state_names)", "fits.decay": "1/s",
-                          "lead_time": "s (t_alteration - t_point)"},
-                **mg.as_dict()}
-        why = margin_reasons(mg, config)
-        for key in ("eta", "eta_eq9_signed", "lead_time"):
-            data[key] = _with_reasons(data[key], why)
-        write_json(data, args.json)
+        write_json(margins_document(model, p, config, mg, ss), args.json)
     return 0
 
 
@@ -140,18 +166,7 @@ def cmd_critical(args):
                   f"({'changes' if c['count_changes'] else 'does NOT change'})")
     print(f"wall time {res.wall_time:.2f} s")
     if args.json:
-        from . import __version__
-        data = res.as_dict()
-        data["critical"] = _with_reasons(data["critical"],
-                                         {k: f"{v.status}: {v.message}" for k, v in res.values.items()})
-        data["evaluations"] = [_evaluation_dict(e) for e in res.evaluations]
-        write_json({"mgtool_version": __version__, "model": model.name,
-                    "units": {"critical": unit, "value": unit, "bracket": unit, "history": f"[{unit}, margin]",
-                              "regimes.from": unit, "regimes.to": unit, "wall_time": "s",
-                              "eta": "1 (Eq. 9); rad/s where uses_eta_R (Eq. 10)",
-                              "lead_time": "s (t_alteration - t_point)",
-                              "intersections": "count (right, left)"},
-                    **data}, args.json)
+        write_json(critical_document(res, model.name), args.json)
     if args.plot:
         from .plots_tspdr import plot_margins
         plot_margins(res, args.plot)

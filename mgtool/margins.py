@@ -39,6 +39,7 @@ partition at that mesh and the K, L markers of that mesh only.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -103,6 +104,24 @@ class Margins:
                 "points": {k: (v.as_dict() if v is not None else None) for k, v in self.points.items()},
                 "fits": {k: (v.as_dict() if v is not None else None) for k, v in self.fits.items()},
                 "notes": list(self.notes)}
+
+
+@dataclass(frozen=True)
+class MarginResult:
+    """What :meth:`MarginAnalysis.margins` returns: the margins and the
+    steady state they were read from, by name (``.margins``, ``.steady``).
+
+    Unpacking it as the former tuple, ``mg, ss = an.margins(p)``, still
+    works but is deprecated (a :class:`DeprecationWarning`)."""
+    margins: Margins
+    steady: object  # SteadyState
+    model: object = field(default=None, repr=False, compare=False)
+    config: object = field(default=None, repr=False, compare=False)  # TSPDR
+
+    def __iter__(self):
+        warnings.warn("unpacking the result of MarginAnalysis.margins() as (margins, steady) is "
+                      "deprecated; use its fields .margins and .steady", DeprecationWarning, stacklevel=2)
+        return iter((self.margins, self.steady))
 
 
 #: The reading of Sect. 3.2 (see docs/margins.md): for each margin point,
@@ -314,7 +333,7 @@ class MarginAnalysis:
         i = min(np.searchsorted(sol.t, t), len(sol.t) - 1)
         return sol.d[i]
 
-    def margins(self, p, ss=None) -> tuple[Margins, object]:
+    def margins(self, p, ss=None) -> MarginResult:
         ss = ss or self.steady(p)
         sol = ss.solution
         ev = sol.events
@@ -390,7 +409,8 @@ class MarginAnalysis:
                     uses_R[nm] = True
                     notes.append(f"{nm}: alteration {'K' if label == 'single' else 'L'} precedes the point; "
                                  f"eta_R = |v_R| (Eq. 10) used, in rad/s")
-        return Margins(eta, uses_R, points, fits, tuple(notes), signed, lead), ss
+        return MarginResult(Margins(eta, uses_R, points, fits, tuple(notes), signed, lead), ss,
+                            self.model, self.config)
 
     def _mesh_guards(self):
         info = getattr(self.model, "guard_info", None)

@@ -315,9 +315,14 @@ class PaperReport:
                          "alteration they part: the paper's margins reach 0 at J_l where our points are "
                          "still a fraction of a half-period away from K or L (section 'account').")
         J7, J8 = 3e-4, 1.351e-2
-        mg, ss = solved.get(J7) or self.an.margins(self.model.default_params().replace(J_l=J7))
+        def pair(J):  # (Margins, SteadyState) at J_l = J, solved above or now
+            if J in solved:
+                return solved[J]
+            r = self.an.margins(self.model.default_params().replace(J_l=J))
+            return r.margins, r.steady
+        mg, ss = pair(J7)
         plot_orbit_points(self.an, mg, ss, self.fig / "fig7_orbit_fit.png", f"J_l = {J7:g} kg m^2")
-        mg8, ss8 = solved.get(J8) or self.an.margins(self.model.default_params().replace(J_l=J8))
+        mg8, ss8 = pair(J8)
         plot_orbit_points(self.an, mg8, ss8, self.fig / "fig8_orbit.png", f"J_l = {J8:g} kg m^2")
         sec = Section("table2", "Table 2: critical values and margins (Figs. 7, 8, 11)",
                       ["The default reading (table2, `mgtool critical`): K and L at the ramp mid-points, "
@@ -360,7 +365,7 @@ class PaperReport:
                 an = MarginAnalysis(m, config=rd.config)
                 diffs = []
                 for J in matched:
-                    mg, _ = an.margins(m.default_params().replace(J_l=J))
+                    mg = an.margins(m.default_params().replace(J_l=J)).margins
                     for k, ref in zip("ABCD", self.t2.PAPER_TABLE2[J]):
                         ok = (k in "AC" and J <= 5e-4) or (k in "BD" and J >= 1.4e-3)
                         if ok and ref and math.isfinite(mg.eta[k]) and not mg.uses_eta_R[k]:

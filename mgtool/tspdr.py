@@ -64,7 +64,8 @@ def evaluate(an: MarginAnalysis, p, tol: float = 1e-7, start=None, ss=None) -> E
     (``start``: a SectionState of a neighbouring orbit to begin from; ``ss``:
     a steady state of ``an.steady`` already computed at ``p``)."""
     try:
-        mg, ss = an.margins(p, ss if ss is not None else an.steady(p, tol=tol, start=start))
+        res = an.margins(p, ss if ss is not None else an.steady(p, tol=tol, start=start))
+        mg, ss = res.margins, res.steady
     except MgtoolError as e:
         nan = {k: math.nan for k in NAMES}
         return Evaluation(float("nan"), nan, nan, nan, {k: False for k in NAMES}, (-1, -1), False, str(e))
@@ -135,6 +136,7 @@ class CriticalAnalysis:
     consistency: dict
     wall_time: float
     settings: dict = field(default_factory=dict)
+    model: str = ""  # the model's name
 
     def as_dict(self):
         return {"param": self.param, "unit": self.unit,
@@ -233,7 +235,8 @@ def critical_values(model_spec: str = "paper_4dof", base: dict | None = None, pa
                              "steady_tol": tol, "rtol": options.rtol, "atol": options.atol,
                              "reading": {k: list(v) for k, v in config.points.items()},
                              "fit_skip_ramps": config.fit_skip_ramps, "energy": config.energy,
-                             "build_options": build_options, "mesh": model.meshes[mesh_index(model, mesh)].name})
+                             "build_options": build_options, "mesh": model.meshes[mesh_index(model, mesh)].name},
+                            model.name)
 
 
 def count_changes(evs):

@@ -91,7 +91,8 @@ def margins_at_rows(an, rows):
     for J in rows:
         ref = PAPER_TABLE2[J]
         p = an.model.default_params().replace(J_l=J)
-        mg, ss = an.margins(p)
+        res = an.margins(p)
+        mg, ss = res.margins, res.steady
         solved[J] = (mg, ss)
         row = [J]
         for k, r in zip("ABCD", ref):
@@ -154,7 +155,11 @@ def main(argv=None):
     # figures
     plot_margins(res, out / "fig11_margins.png")
     J7 = 3e-4
-    mg, ss = solved.get(J7) or an.margins(model.default_params().replace(J_l=J7))
+    if J7 in solved:
+        mg, ss = solved[J7]
+    else:
+        res = an.margins(model.default_params().replace(J_l=J7))
+        mg, ss = res.margins, res.steady
     plot_orbit_points(an, mg, ss, out / "fig7_orbit_fit.png", f"J_l = {J7:g} kg m^2")
     if not args.quick:
         J8 = 1.351e-2

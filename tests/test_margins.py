@@ -44,7 +44,8 @@ def analysis():
 
 def test_margins_come_from_located_points_in_their_windows(analysis):
     p = analysis.model.default_params().replace(J_l=3e-4)
-    mg, ss = analysis.margins(p)
+    r = analysis.margins(p)
+    mg, ss = r.margins, r.steady
     P = mg.points
     # C and A are right turning points (zero velocity) between L and K, C first
     assert P["C"].t < P["A"].t < P["K"].t
@@ -65,8 +66,8 @@ def test_margins_come_from_located_points_in_their_windows(analysis):
 
 
 def test_margin_changes_sign_when_the_point_passes_the_alteration(analysis):
-    before, _ = analysis.margins(analysis.model.default_params().replace(J_l=9e-4))
-    after, _ = analysis.margins(analysis.model.default_params().replace(J_l=1.3e-3))
+    before = analysis.margins(analysis.model.default_params().replace(J_l=9e-4)).margins
+    after = analysis.margins(analysis.model.default_params().replace(J_l=1.3e-3)).margins
     assert before.lead["A"] > 0 > after.lead["A"]
     assert before.signed["A"] > 0 > after.signed["A"]
 

@@ -96,7 +96,8 @@ LEAD_ABS = 1e-11
 @pytest.mark.parametrize("J", sorted(PINNED["table2"], key=float))
 def test_table2_margins_are_pinned(analysis, J):
     p = analysis.model.default_params().replace(J_l=float(J))
-    mg, ss = analysis.margins(p, analysis.steady(p, tol=PINNED["settings"]["table2_steady_tol"]))
+    r = analysis.margins(p, analysis.steady(p, tol=PINNED["settings"]["table2_steady_tol"]))
+    mg, ss = r.margins, r.steady
     assert ss.periodic
     for name, pin in PINNED["table2"][J].items():
         assert mg.uses_eta_R[name] == pin["uses_eta_R"], (J, name)
@@ -112,7 +113,8 @@ def test_eta_R_applies_where_L_precedes_D(analysis):
     """Eq. (10) at J_l = 7.499e-3: D falls after L; R is the velocity extremum
     after the first velocity zero Q that follows L (Fig. 8)."""
     p = analysis.model.default_params().replace(J_l=7.499e-3)
-    mg, ss = analysis.margins(p)
+    r = analysis.margins(p)
+    mg, ss = r.margins, r.steady
     P, ev = mg.points, ss.solution.events
     assert mg.uses_eta_R["D"] and P["D"].t > P["L"].t
     Q = next(e for e in ev if e.kind == "v_zero" and e.t > P["L"].t)
@@ -216,7 +218,7 @@ def test_fig7_figures_at_3e4(analysis):
     """docs/margins.md, Fig. 7 at J_l = 3e-4: four extrema enter the
     single-pair fit, decay 9194 1/s, rms log residual 0.0098 (both windows);
     C 368.5 us and A 133.1 us before K."""
-    mg, _ = analysis.margins(analysis.model.default_params().replace(J_l=3e-4))
+    mg = analysis.margins(analysis.model.default_params().replace(J_l=3e-4)).margins
     fit = mg.fits["single"]
     assert len(fit.points) == 4 and round(fit.decay) == 9194
     assert round(fit.residual, 4) == 0.0098 and round(mg.fits["double"].residual, 4) == 0.0098
@@ -227,7 +229,7 @@ def test_implied_decay_table_at_2214e3(analysis):
     """docs/margins.md, section 3: at J_l = 2.214e-3 the paper's eta_D, eta_B
     with our lead times imply decays 4608 and 4542 1/s (computed now: 4608.0
     and 4539.8, 0.05 % below the printed figure); our fit gives 4593."""
-    mg, _ = analysis.margins(analysis.model.default_params().replace(J_l=2.214e-3))
+    mg = analysis.margins(analysis.model.default_params().replace(J_l=2.214e-3)).margins
     implied = {k: -math.log(1 - eta) / mg.lead[k] for k, eta in (("D", 0.8784), ("B", 0.2349))}
     assert round(implied["D"]) == 4608 and implied["B"] == pytest.approx(4542, rel=1e-3)
     assert round(mg.fits["double"].decay) == 4593

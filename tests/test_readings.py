@@ -97,7 +97,8 @@ def solved():
     for name, rd in READINGS.items():
         m = kinematic_pinion_model(**rd.build_options())
         an = MarginAnalysis(m, config=rd.config)
-        mg, ss = an.margins(m.default_params())
+        r = an.margins(m.default_params())
+        mg, ss = r.margins, r.steady
         out[name] = (m, an, mg, ss)
     return out
 
@@ -193,7 +194,8 @@ def test_margins_at_a_chosen_mesh_use_its_partition_and_its_markers():
     for name, eps in (("mesh1", EPS), ("mesh2", EPS2)):
         an = MarginAnalysis(m, mesh=name)
         assert (an.S, an.A) == mesh_partition(m, an.mesh_index)
-        mg, ss = an.margins(p)
+        r = an.margins(p)
+        mg, ss = r.margins, r.steady
         sol = ss.solution
         for kind, x in (("K", 1.91 - eps), ("L", 0.97)):
             pt = mg.points[kind]

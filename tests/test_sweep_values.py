@@ -80,7 +80,7 @@ def test_point_equals_the_direct_call(study, analysis, J, T):
         assert close(float(pt[name]), s[key]), (J, T, name, float(pt[name]), s[key])
     assert float(pt["separation"]) == float(s["separation"])
     assert close(float(pt["period"]), ss.period)
-    mg, _ = analysis.margins(p, ss)
+    mg = analysis.margins(p, ss).margins
     for k in "ABCD":
         assert close(float(pt[f"eta_{k}"]), mg.eta[k]), (J, T, k)
         assert close(float(pt[f"lead_{k}"]), mg.lead[k]), (J, T, k)

@@ -84,8 +84,8 @@ def table2():
     rows = {}
     for J, names in TABLE2_ROWS.items():
         p = model.default_params().replace(J_l=J)
-        mg, _ = an.margins(p, an.steady(p, tol=1e-8))
-        mt, _ = an_t.margins(p, an_t.steady(p, tol=5e-9))
+        mg = an.margins(p, an.steady(p, tol=1e-8)).margins
+        mt = an_t.margins(p, an_t.steady(p, tol=5e-9)).margins
         row = {}
         for n in names:
             row[n] = {"eta": num(mg.eta[n]), "uses_eta_R": mg.uses_eta_R[n], "lead_time": num(mg.lead[n]),
