@@ -24,8 +24,19 @@ PERIODIC_UNITS = {
 }
 
 
-def cmd_periodic(args):
+def periodic_document(orb) -> dict:
+    """The document ``mgtool periodic --json`` writes (before strict JSON)
+    for the :class:`~mgtool.periodic.PeriodicOrbit` ``orb``."""
     from . import __version__
+    p = orb.params
+    data = {"mgtool_version": __version__, "units": PERIODIC_UNITS, "params": dict(p),
+            "param_units": {k: p.specs[k].unit for k in p}}
+    data.update(orb.as_dict())
+    data["verdict"] = orb.floquet.verdict
+    return data
+
+
+def cmd_periodic(args):
     from .periodic import PeriodicSolver
     from .report import write_json
     model, p, opts = _setup(args)
@@ -50,11 +61,7 @@ def cmd_periodic(args):
           + (f": {', '.join(sal)}" if sal else "") + ")")
     print(f"verdict: {fl.verdict}")
     if args.json:
-        data = {"mgtool_version": __version__, "units": PERIODIC_UNITS, "params": dict(p),
-                "param_units": {k: p.specs[k].unit for k in p}}
-        data.update(orb.as_dict())
-        data["verdict"] = fl.verdict
-        write_json(data, args.json)
+        write_json(periodic_document(orb), args.json)
     return 0
 
 

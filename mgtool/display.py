@@ -215,6 +215,13 @@ def critical_json(c) -> dict:
     return strict(critical_document(c, c.model))
 
 
+def periodic_json(orb) -> dict:
+    """The document ``mgtool periodic --json`` writes."""
+    from .cli_periodic import periodic_document
+    from .jsonio import strict
+    return strict(periodic_document(orb))
+
+
 # ------------------------------------------------------------------ attaching
 def _methods(facts, **extra):
     def __repr__(self):
@@ -253,7 +260,7 @@ REGISTRY = {
                        "MarginResult": _methods(margin_result_facts, to_json=_json(margin_result_json))},
     "mgtool.tspdr": {"CriticalAnalysis": _methods(critical_facts, to_json=_json(critical_json)),
                      "Evaluation": _methods(evaluation_facts)},
-    "mgtool.periodic": {"Floquet": _methods(floquet_facts), "PeriodicOrbit": _methods(orbit_facts)},
+    "mgtool.periodic": {"Floquet": _methods(floquet_facts), "PeriodicOrbit": _methods(orbit_facts, to_json=_json(periodic_json))},
     "mgtool.modal": {"Mode": _methods(mode_facts), "ModalResult": _methods(modal_facts)},
     "mgtool.spectrum": {"Spectrum": _methods(spectrum_facts),
                         "OrderSpectrum": _methods(order_spectrum_facts)},

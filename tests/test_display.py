@@ -175,6 +175,18 @@ def test_critical_to_json_equals_cli_json(tmp_path):
     assert _drop(ours) == _drop(cli)
 
 
+def test_periodic_to_json_equals_cli_json(tmp_path):
+    from mgtool.periodic import PeriodicSolver
+    js = tmp_path / "p.json"
+    cli = _cli(["periodic", "--model", "gear_rattle_1dof", "--transient", "2", "--no-progress",
+                "--json", js], js)
+    m = load_model("gear_rattle_1dof")
+    orb = PeriodicSolver(m).shoot(m.default_params(), transient_cycles=2)
+    ours = json.loads(json.dumps(orb.to_json(), allow_nan=False))
+    assert ours["period"] == pytest.approx(orb.period) and ours["verdict"] == orb.floquet.verdict
+    assert _drop(ours) == _drop(cli)
+
+
 # ------------------------------------------------------------------ notebook
 def test_notebook_runs_end_to_end(tmp_path):
     """The percent-format notebook as a plain script (cells are comments),
