@@ -303,10 +303,14 @@ def main(argv=None):
         for i in range(max(map(len, picks), default=0)):
             mutants += [p[i] for p in picks if i < len(p)]
     tmp = make_copy()
-    base = run_tests(tmp, sorted({t for m in TARGETS.values() for t in m[1] if t.startswith("tests")}), 1800)
-    if base[0] != "survived":
-        raise SystemExit(f"the unmutated copy fails its test subsets: {base}")
-    print(f"unmutated subsets pass ({base[1]:.0f} s); {len(mutants)} mutants", flush=True)
+    t_base = 0.0
+    for mod in sorted({m.module for m in mutants}):  # each subset exactly as its mutants run it
+        for tests in {tuple(TARGETS[mod][1])} | ({tuple(NAMED_TESTS[mod])} if mod in NAMED_TESTS else set()):
+            base = run_tests(tmp, list(tests), 1800)
+            t_base += base[1]
+            if base[0] != "survived":
+                raise SystemExit(f"the unmutated copy fails the test subset of {mod}: {base}")
+    print(f"unmutated subsets pass ({t_base:.0f} s); {len(mutants)} mutants", flush=True)
     rows, t_all = [], time.perf_counter()
     try:
         for i, m in enumerate(mutants):
