@@ -201,11 +201,13 @@ READINGS = {r.name: r for r in (
             "Fig. 8)", TSPDR(points=dict(MIRROR_READING))),
     Reading("step", "Eq. 3 as a step change (no ramps) at the ramp mid-points x = 1.91 - eps and 0.97, "
             "K and L on the steps; points as table2",
-            "'The transition period between the single-pair mesh and double-pair mesh is taken as 0.' "
-            "(Sect. 2, below Eq. 3)", TSPDR(), (("stiffness", "step_mid"),)),
+            "no sentence of the paper: 'K is the point where meshing stiffness alters from single-pair "
+            "to double-pair mesh' read as one instant, against Sect. 2's 'The transition period between "
+            "the single-pair mesh and double-pair mesh is taken as 0.06 times of the meshing period'",
+            TSPDR(), (("stiffness", "step_mid"),)),
     Reading("step_wide", "Eq. 3 as a step change at x = 1.88 - eps and 1 (the double-pair zone widest); "
             "points as table2",
-            "'The transition period between the single-pair mesh and double-pair mesh is taken as 0.' "
+            "as step (no sentence of the paper; Sect. 2 states ramps of 0.06 of the meshing period), "
             "with the double-pair zone of Eq. 3 from 1.88 - eps to 1", TSPDR(), (("stiffness", "step_wide"),)),
     Reading("ramp_ends", "ramps of Eq. 3 kept; K at the start of the ramp up, L at the end of the ramp "
             "down (where the stiffness leaves k_min / returns to k_min); points as table2",
