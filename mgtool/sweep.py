@@ -449,19 +449,34 @@ def _warm_state(warm: dict | None):
 
 def compute_run(model_spec: str, options: SolverOptions, tol: float, base: dict, names: Sequence[str],
                 values: Sequence[Sequence[float]], compute: Sequence[str], indices: Sequence[int],
-                warm: dict | None = None) -> list[dict]:
+                warm: dict | None = None, parts: str | None = None) -> list[dict]:
     """Consecutive points of a grid line, each warm-started from the record
     of the one before (the first from ``warm``, a done predecessor's, or
     cold).  Which points form a run depends on the study alone
     (:func:`warm_runs`), so the values do not depend on the execution order,
     the executor or an interruption: a resumed run starts from the stored
-    ``warm`` of its predecessor, exactly as the uninterrupted run did."""
+    ``warm`` of its predecessor, exactly as the uninterrupted run did.
+    With ``parts`` (the study's parts directory, local workers) each record is
+    written there as soon as it is computed, so a killed run loses at most
+    the point in progress."""
     out = []
     for i, v in zip(indices, values):
         rec = compute_point(model_spec, options, tol, base, names, v, compute, i, warm)
+        rec["point"] = dict(zip(names, v))
+        if parts is not None:
+            _write_record(Path(parts), rec)
         warm = rec["warm"]
         out.append(rec)
     return out
+
+
+def _write_record(pdir: Path, rec: dict) -> None:
+    """One point's record, atomically, as strict JSON: an undefined value is
+    null, its name listed under ``"undefined"``."""
+    vals = rec["values"]
+    bad = sorted(k for k, v in vals.items() if not math.isfinite(v))
+    doc = dict(rec, values={k: (None if k in bad else v) for k, v in vals.items()}, undefined=bad)
+    _atomic_write_bytes(pdir / f"p{rec['index']:07d}.json", json.dumps(doc, allow_nan=False).encode())
 
 
 def warm_runs(study: "Study", todo: Sequence[int], records: dict) -> list[tuple[list[int], dict | None]]:
@@ -577,6 +592,7 @@ def _read_parts(pdir: Path, n: int) -> dict:
             continue  # cannot happen with atomic writes; recompute it if it does
         i = rec.get("index", -1)
         if 0 <= i < n:
+            rec["values"] = {k: (math.nan if v is None else v) for k, v in rec.get("values", {}).items()}
             done[i] = rec
     return done
 
@@ -895,13 +911,14 @@ def _run_locked(study, out, meta, lock, executor, workers, progress, checkpoint,
     base = tuple(sorted(study.base.items()))
     # runs of neighbouring grid points, each warm-started from the one before
     args = [(study.model, study.options, study.tol, base, names, [allpts[i] for i in run],
-             tuple(study.compute), run, warm) for run, warm in warm_runs(study, todo, records)]
+             tuple(study.compute), run, warm, None if client is not None else str(pdir))
+            for run, warm in warm_runs(study, todo, records)]
 
     def finish(rec):
         nonlocal last_ck
         i = rec["index"]
         rec["point"] = dict(zip(names, allpts[i]))
-        _atomic_write_bytes(pdir / f"p{i:07d}.json", json.dumps(rec).encode())
+        _write_record(pdir, rec)  # again for a local worker's record: the same bytes
         records[i] = rec
         prog.update(rec)
         if checkpoint and time.perf_counter() - last_ck > checkpoint:
@@ -950,6 +967,9 @@ def _run_locked(study, out, meta, lock, executor, workers, progress, checkpoint,
         if own_client:
             client.close()
         prog.close()
+    # points a local worker wrote itself before its run returned (an interruption)
+    for i, rec in _read_parts(pdir, n).items():
+        records.setdefault(i, rec)
     ds = assemble(study, records, meta)
     write_dataset(ds, out)
     if interrupted is not None:

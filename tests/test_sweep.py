@@ -86,8 +86,13 @@ def test_cli_bad_input_exit_code_2(tmp_path, capsys):
 
 
 # ------------------------------------------------------------------ kill, rerun, same dataset
+#: points of the killed sweep: enough that a kill lands midway now that a
+#: rattle-model point takes milliseconds (Newton shooting, warm starts)
+N_KILL = 200
+
+
 def _cmd(out):
-    return [sys.executable, "-m", "mgtool", "sweep", "--model", RATTLE, "--grid", "T_drag=lin:0.5:5:10",
+    return [sys.executable, "-m", "mgtool", "sweep", "--model", RATTLE, "--grid", f"T_drag=lin:0.5:5:{N_KILL}",
             "--compute", "steady", "--workers", "1", "--no-progress", "--checkpoint", "0.5", "--out", str(out)]
 
 
@@ -111,7 +116,7 @@ def _comparable(ds):
 
 
 def test_kill_midway_then_resume_gives_the_same_dataset(tmp_path):
-    n = 10
+    n = N_KILL
     # uninterrupted reference
     ref_out = tmp_path / "ref.nc"
     p = _run(ref_out, tmp_path / "ref.trace")

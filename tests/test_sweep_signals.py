@@ -18,7 +18,7 @@ pytest.importorskip("xarray")
 from mgtool.sweep import lock_path, open_study, parts_dir  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-N = 16
+N = 300  # a rattle-model point takes milliseconds: enough points for a signal to land midway
 
 
 def _cmd(out, workers=1, n=N):
