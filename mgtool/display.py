@@ -291,6 +291,8 @@ class _Loader(importlib.abc.Loader):
         attach(module)
 
     def __getattr__(self, name):  # get_source, get_filename ... of the real loader
+        if name == "_inner":
+            raise AttributeError(name)
         return getattr(self._inner, name)
 
 
