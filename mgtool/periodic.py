@@ -61,7 +61,8 @@ import numpy as np
 from .errors import ParameterError, SolverError
 from .motor import operating_speed
 from .params import ParameterSet
-from .simulate import SectionState, Simulator, SolverOptions, static_equilibrium
+from .simulate import Simulator, SolverOptions, static_equilibrium
+from .steady import SectionState, train_section_cycles
 
 #: guard kinds (``HybridModel.guard_info``) across which the vector field jumps
 DISCONTINUOUS_GUARDS = ("flank_drive", "flank_back")
@@ -338,6 +339,10 @@ class PeriodicSolver:
               w_ref: float | None = None) -> PeriodicOrbit:
         """Newton on ``P^k(y) - y = 0``.
 
+        ``k`` counts section periods: one mesh cycle for a single mesh, the
+        train's fundamental period (from the tooth counts) for several, so the
+        multipliers are those of the whole train's period.
+
         Starts from ``start`` (a neighbouring solution's section state) or
         from the static equilibrium after ``transient_cycles`` mesh cycles.
         Converged when the residual, scaled per component by its range over
@@ -353,6 +358,13 @@ class PeriodicSolver:
         wall = _time.perf_counter()
         m = self.model
         w = operating_speed(m, p) if w_ref is None else w_ref
+        if m.builder.reference_speed is not None and self.anchor in m.free_bodies:
+            raise SolverError(
+                f"model {m.name!r} prescribes the speed of {m.builder.reference!r} while the first mesh's "
+                f"driving body {self.anchor!r} is free: the flow is non-autonomous and a section on "
+                f"{self.anchor!r}'s angle is not a Poincare section; shooting and Floquet multipliers do "
+                f"not handle this yet (the steady state does: mgtool simulate)")
+        k_user, k = k, k * train_section_cycles(m, p, w)
         g = m.ratios(p)
         self.sim.calls = self.sim.steps = 0
         self.segments = 0
@@ -415,7 +427,7 @@ class PeriodicSolver:
         fl = floquet(J, M, self.autonomous)
         stats = {"wall_time": _time.perf_counter() - wall, "integrator_calls": self.sim.calls,
                  "steps": self.sim.steps, "sensitivity_segments": self.segments}
-        return PeriodicOrbit(m.name, p, w, k, y.copy(), self.section_state(p, y, w), T,
+        return PeriodicOrbit(m.name, p, w, k_user, y.copy(), self.section_state(p, y, w), T,
                              self.coordinate_names, M, J, fl, err, len(hist) - 1, tuple(hist),
                              info, jump, ts, xs, ds, stats)
 
