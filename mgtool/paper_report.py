@@ -207,7 +207,7 @@ def study(name: str):
 
 
 def floor_period(model, p) -> tuple[float | None, str]:
-    """The wall-time *floor period* of issue 7 (``benchmarks/bench_floor.py``:
+    """The wall-time *floor period* of the speed issue (``benchmarks/bench_floor.py``:
     one mesh period of the paper model by raw CVODES in one call, best of 15),
     in s, with a note; ``(None, reason)`` when the benchmark is unavailable."""
     bench = STUDIES.parent / "benchmarks"
@@ -647,7 +647,7 @@ def run(out, quick: bool = False, workers: int | None = None) -> dict:
               f"mode: {'quick (low resolution, for the tests)' if quick else 'full'}.",
               f"**Wall time {wall:.1f} s** (python {platform.python_version()}, casadi {casadi.__version__}); "
               "per section: " + ", ".join(f"{s.title.split(':')[0]} {s.wall_time:.1f} s" for s in sections) + ".",
-              (f"Wall time in floor periods (issue 7): {wall / floor:.0f} (floor {1e3 * floor:.2f} ms, "
+              (f"Wall time in floor periods: {wall / floor:.0f} (floor {1e3 * floor:.2f} ms, "
                f"{floor_note}, measured after the run)." if floor else f"Wall time in floor periods: - "
                f"({floor_note})."),
               f"Model paper_4dof, default parameters (SI): {params}.",
