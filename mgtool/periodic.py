@@ -62,7 +62,7 @@ from .errors import ParameterError, SolverError
 from .motor import operating_speed
 from .params import ParameterSet
 from .simulate import Simulator, SolverOptions, static_equilibrium
-from .steady import SectionState, train_section_cycles
+from .steady import SectionCoordinates, SectionState, train_section_cycles
 
 #: guard kinds (``HybridModel.guard_info``) across which the vector field jumps
 DISCONTINUOUS_GUARDS = ("flank_drive", "flank_back")
@@ -202,39 +202,26 @@ class PeriodicSolver:
         self._seg = ca.Function("seg_sens", [Z0, P], [zf, ca.jacobian(zf, Z0)])
         self._gx = model._fn("guard_grad", ca.jacobian(model._guards, model._x))
         self.anchor = model.meshes[0].a
-        self.autonomous = self.anchor in model.free_bodies
-        free = model.free_bodies
-        self.keep = [i for i in range(nx) if not (self.autonomous and i == free.index(self.anchor))]
-        self.coordinate_names = tuple(
-            [f"twist_{nm}" for nm in free][i] if i < self.n else f"omega_{free[i - self.n]}"
-            for i in self.keep)
+        # frame-free section coordinates: the steady state's (SectionCoordinates)
+        c0 = SectionCoordinates(model, model.default_params())
+        self.autonomous, self.keep, self.coordinate_names = c0.autonomous, c0.keep, c0.names
         self.segments = 0
 
-    # -- coordinates
+    # -- coordinates (mgtool.steady.SectionCoordinates at the parameters p)
     def _maps(self, p):
-        g = self.model.ratios(p)
-        gv = np.array([g[nm] for nm in self.model.free_bodies])
-        nx, n = self.model.nx, self.n
-        R = np.eye(nx)
-        if self.autonomous:
-            a = self.model.free_bodies.index(self.anchor)
-            R[:n, a] -= gv / g[self.anchor]
-        E = np.eye(nx)[:, self.keep]
-        return g, gv, E, R[self.keep, :]
+        c = SectionCoordinates(self.model, p)
+        return c.ratios, c.gv, c.E, c.R
 
     def to_state(self, p, y, w):
         """Section coordinates -> state at ``t = 0`` on the section."""
-        _, gv, E, _ = self._maps(p)
-        return E @ y - np.r_[np.zeros(self.n), gv * w]
+        return SectionCoordinates(self.model, p).to_state(y, w)
 
     def to_section(self, p, x, w):
         """State at a section -> frame-free section coordinates."""
-        _, gv, _, R = self._maps(p)
-        return R @ x + (np.r_[np.zeros(self.n), gv * w])[self.keep]
+        return SectionCoordinates(self.model, p).to_section(x, w)
 
     def section_state(self, p, y, w) -> SectionState:
-        x = self.to_state(p, y, w)
-        return SectionState.from_state(self.model, self.model.ratios(p), x, w)
+        return SectionCoordinates(self.model, p).section_state(y, w)
 
     # -- map
     def poincare(self, p: ParameterSet, y, w: float, k: int = 1):

@@ -222,7 +222,6 @@ class Simulator:
         self.ev_kinds, self.ev_dirs = kinds, np.array(dirs)
         E = ca.vertcat(*exprs) if exprs else ca.SX(0, 1)
         self.n_ev = len(exprs)
-        self.f_ev = model._fn("events", ca.vertcat(E, model.total_derivative(E)))
         G = model._guards
         self.ng = G.shape[0]
         # everything needed on the grid, in one mapped call: guards, events,
@@ -686,7 +685,7 @@ def simulate(model, p: ParameterSet, t_end: float, options: SolverOptions = Solv
 
 # the steady state lives in mgtool.steady; its names resolve here too, for
 # existing imports (on first use: mgtool.steady imports this module)
-_FROM_STEADY = ("SectionState", "SteadyState", "steady_simulator", "steady_state", "_shape")
+_FROM_STEADY = ("SectionState", "SteadyState", "steady_simulator", "steady_state")
 
 
 def __getattr__(name):

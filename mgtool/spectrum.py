@@ -414,14 +414,22 @@ def mesh_force_spectrum(model, ss, n_harmonics: int = 64, points_per_period: int
     N = K * int(points_per_period)
     tu = t0 + np.arange(N) * (span / N)
     y = resample(sol, tu, (name,))[name]
-    c = fourier_integrals(sol, name, t0, span, K * int(n_harmonics), nodes)
+    freqs, amp, ph = _lines(sol, name, t0, span, K * int(n_harmonics), nodes, tu, y)
+    return Spectrum(span / K, K, tu, y, freqs, amp, ph, "integral")
+
+
+def _lines(sol, name, t0, span, n, nodes, *frozen):
+    """Frequencies (Hz), one-sided amplitudes and phases of output ``name``
+    over ``[t0, t0 + span]`` (exact Fourier integrals, lines 0..n); the
+    returned arrays and ``frozen`` are made read-only."""
+    c = fourier_integrals(sol, name, t0, span, n, nodes)
     amp = 2.0 * np.abs(c)
     amp[0] = c[0].real
     freqs = np.arange(c.size) / span
     ph = np.angle(c)
-    for arr in (tu, y, freqs, amp, ph):
+    for arr in (freqs, amp, ph) + frozen:
         arr.setflags(write=False)
-    return Spectrum(span / K, K, tu, y, freqs, amp, ph, "integral")
+    return freqs, amp, ph
 
 
 # ------------------------------------------------------------------ several meshes
@@ -660,13 +668,7 @@ def order_spectrum(model, ss, mesh: str | int = 0, n_orders: int = 20, points_pe
     N = k0 * int(points_per_cycle)
     tu = t0 + np.arange(N) * (span / N)
     y = resample(sol, tu, (out,))[out]
-    c = fourier_integrals(sol, out, t0, span, int(n_orders) * cycles[mesh], nodes)
-    amp = 2.0 * np.abs(c)
-    amp[0] = c[0].real
-    freqs = np.arange(c.size) / span
-    ph = np.angle(c)
-    for arr in (tu, y, freqs, amp, ph):
-        arr.setflags(write=False)
+    freqs, amp, ph = _lines(sol, out, t0, span, int(n_orders) * cycles[mesh], nodes, tu, y)
     return OrderSpectrum(mesh, span, P, cycles, shafts, freqs, amp, ph, tu, y, int(max_sideband))
 
 

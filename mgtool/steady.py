@@ -446,7 +446,6 @@ class _NewtonResult:
     history: list
     converged: bool
     reason: str
-    scale: np.ndarray
 
 
 def _scaled(r, scale):
@@ -461,7 +460,7 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options) -> _NewtonResult:
     try:
         yk, _, X = smap(p, w, coords, y)
     except SolverError as e:
-        return _NewtonResult(y, B, math.inf, hist, False, f"the first map evaluation failed ({e})", floor)
+        return _NewtonResult(y, B, math.inf, hist, False, f"the first map evaluation failed ({e})")
     r = yk - y
     scale = np.maximum(np.ptp(X @ coords.R.T, axis=0), floor)
     err = _scaled(r, scale)
@@ -471,11 +470,11 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options) -> _NewtonResult:
         try:
             dy = np.linalg.solve(B, -r)
         except np.linalg.LinAlgError:
-            return _NewtonResult(y, B, err, hist, False, "the Newton matrix is singular (a multiplier at 1)", scale)
+            return _NewtonResult(y, B, err, hist, False, "the Newton matrix is singular (a multiplier at 1)")
         if len(hist) >= 2 and err * (err / hist[-2]) < 0.1 * tol:
             # the last contraction predicts a residual far below tol after this
             # step: take it unevaluated; the event-located check measures it
-            return _NewtonResult(y + dy, B, err * (err / hist[-2]), hist, True, "converged (predicted)", scale)
+            return _NewtonResult(y + dy, B, err * (err / hist[-2]), hist, True, "converged (predicted)")
         lam = 1.0
         for _ in range(5):
             try:
@@ -489,7 +488,7 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options) -> _NewtonResult:
                 break
             lam *= 0.5
         else:
-            return _NewtonResult(y, B, err, hist, False, "no step of the map could be integrated", scale)
+            return _NewtonResult(y, B, err, hist, False, "no step of the map could be integrated")
         s = lam * dy
         # good Broyden update of B ~ dP/dy - I along the step taken
         B = B + np.outer(r2 - r - B @ s, s) / (s @ s)
@@ -504,10 +503,9 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options) -> _NewtonResult:
             rebuilt = True
         if len(hist) >= 4 and err > 0.5 * hist[-2] and err < 100 * tol and err > tol:
             # no longer contracting just above tol: the accuracy floor of the map
-            return _NewtonResult(y, B, err, hist, False, f"stalled at {err:.2e} (accuracy floor)", scale)
+            return _NewtonResult(y, B, err, hist, False, f"stalled at {err:.2e} (accuracy floor)")
     ok = err < tol
-    return _NewtonResult(y, B, err, hist, ok, "converged" if ok else f"not converged after {max_iter} steps",
-                         scale)
+    return _NewtonResult(y, B, err, hist, ok, "converged" if ok else f"not converged after {max_iter} steps")
 
 
 # ------------------------------------------------------------------ driver

@@ -79,6 +79,18 @@ def motion_mode(an: MarginAnalysis, p, ss) -> tuple[int, int]:
     return count_by_part(self_intersections(delta, v), focus_split(an, p, ss.solution.w_ref))
 
 
+def motion_modes_at(an: MarginAnalysis, values, param: str = "J_l"):
+    """``[(label, steady state, (right, left) self-intersections)]`` of the
+    steady orbit at each value of ``param`` (the Fig. 6 panels)."""
+    items = []
+    unit = an.model.default_params().unit(param)
+    for q in values:
+        p = an.model.default_params().replace(**{param: q})
+        ss = an.steady(p)
+        items.append((f"{param} = {q:.4g} {unit}", ss, evaluate(an, p, ss=ss).intersections))
+    return items
+
+
 def focus_split(an, p, w):
     """Twist half-way between the foci O1 (single-pair) and O2 (double-pair)
     of the analysed mesh (:meth:`MarginAnalysis.foci`)."""

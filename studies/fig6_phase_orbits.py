@@ -15,7 +15,7 @@ from pathlib import Path
 from mgtool.loading import load_model
 from mgtool.margins import MarginAnalysis
 from mgtool.plots_tspdr import plot_orbit_grid
-from mgtool.tspdr import evaluate
+from mgtool.tspdr import motion_modes_at
 
 
 #: the J_l of the Figs. 12-16 (kg m^2), one per interval of the paper's critical values
@@ -24,13 +24,7 @@ VALUES = (5e-5, 3e-4, 1.443e-3, 7.499e-3, 3.589e-2)
 
 def orbits(an, values=VALUES):
     """``[(label, steady state, (right, left) self-intersections)]`` at each J_l."""
-    items = []
-    for J in values:
-        p = an.model.default_params().replace(J_l=J)
-        ss = an.steady(p)
-        ev = evaluate(an, p, ss=ss)
-        items.append((f"J_l = {J:.4g} kg m^2", ss, ev.intersections))
-    return items
+    return motion_modes_at(an, values)
 
 
 def main(argv=None):

@@ -27,7 +27,7 @@ from mgtool.loading import load_model
 from mgtool.margins import MarginAnalysis, TSPDR
 from mgtool.plots_tspdr import plot_margins, plot_orbit_grid, plot_orbit_points
 from mgtool.report import write_json
-from mgtool.tspdr import critical_values, evaluate
+from mgtool.tspdr import critical_values, motion_modes_at
 
 PAPER_CRITICAL = {"A": 6.605e-4, "B": 2.653e-3, "C": 3.622e-3, "D": 1.52e-2}
 #: Table 2 of the paper: J_l -> (eta_A, eta_B, eta_C, eta_D); None = "-" or blank
@@ -105,13 +105,7 @@ def margins_at_rows(an, rows):
 
 def fig6_items(an, values=FIG6_VALUES):
     """``[(label, steady state, (right, left) counts)]`` for the Fig. 6 grid."""
-    items = []
-    for J in values:
-        p = an.model.default_params().replace(J_l=J)
-        ss = an.steady(p)
-        ev = evaluate(an, p, ss=ss)
-        items.append((f"J_l = {J:.4g} kg m^2", ss, ev.intersections))
-    return items
+    return motion_modes_at(an, values)
 
 
 MARGIN_HEADER = ["J_l [kg m^2]"] + [h for k in "ABCD" for h in (f"eta_{k}", f"paper eta_{k}", f"rel. diff {k}")] \
