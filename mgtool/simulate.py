@@ -196,9 +196,10 @@ class Simulator:
         if missing:
             raise MgtoolError(f"quadrature of unknown output(s) {missing}")
         Qe = ca.vertcat(*[allout[q] for q in self.quad_names]) if self.quad_names else ca.SX(0, 1)
+        #: the quadrature integrands (time integrals of these outputs are logged per section)
+        self._f_quad = model._fn("quad", Qe)
         if self.quad_names:
-            Qf = model._fn("quad", Qe)
-            dae["quad"] = h * Qf(t0 + h * tau, z * S, model._p, model._d, model._w)
+            dae["quad"] = h * self._f_quad(t0 + h * tau, z * S, model._p, model._d, model._w)
         iopts = {"abstol": options.atol, "reltol": options.rtol, "max_num_steps": 200000}
         N = options.window_points
         self._F_grid = ca.integrator("win", options.method, dae, 0.0,
@@ -229,7 +230,8 @@ class Simulator:
         td = model.total_derivative
         # on the grid only what brackets crossings; the flow derivatives for
         # the interpolant are evaluated on demand, at the ends of an interval
-        self._f_grid = ca.Function("on_grid", list(args), [ca.vertcat(G, td(G), E, td(E))]).map(N + 1)
+        self._f_on_grid = ca.Function("on_grid", list(args), [ca.vertcat(G, td(G), E, td(E))])
+        self._f_grid = self._f_on_grid.map(N + 1)
         # second time derivatives of guards and events, at the ends of the
         # grid intervals that hold a crossing (the quintic Hermite of each)
         self._f_g2 = ca.Function("guards_dd", list(args), [td(td(G))])
@@ -359,12 +361,13 @@ class Simulator:
             g, gd = val(s), slope(s)
             with np.errstate(divide="ignore", invalid="ignore"):
                 step = np.where(gd != 0, -g / gd, np.inf)
-            done |= np.abs(step) <= stol
             s_new = s + step
-            move = ~done & (s_new >= sa) & (s_new <= sb)
-            if not move.any():
+            small = np.abs(step) <= stol
+            move = ~done & (((s_new >= sa) & (s_new <= sb)) | small)
+            s = np.where(move, np.clip(s_new, sa, sb), s)  # the last, converged step too
+            done |= move & small
+            if not (move & ~done).any():
                 break
-            s = np.where(move, s_new, s)
         ok = done.copy()
         rest = ~done
         if rest.any():  # bisection on the polynomial inside the bracket
@@ -532,30 +535,10 @@ class Simulator:
             if record:
                 ts.extend(T[1:j + 1]); xs.extend(X[:, 1:j + 1].T); ds.extend([d.copy()] * j)
                 ts.append(te); xs.append(xe.copy()); ds.append(d.copy())
-            d_old, d = d, np.asarray(nd, float)
-            d_before = d_old  # the mode before this event (the cascade below moves d_old)
+            d_before = d  # the mode before this event (a cascade may pass through more)
             t, x = te, xe
-            events.append(_event(te, kind, xe, m.mode_name(d_old) + "->" + m.mode_name(d), direc, gi, d))
-            if record:
-                ts.append(te); xs.append(xe.copy()); ds.append(d.copy())
-            # the flank just crossed is active again in the new mode (other
-            # direction); it must not re-fire on round-off at once
-            masked = (gi, te + max(1e-12, 10 * o.event_tol))
-            # a guard of the new mode already at or past zero and moving on
-            # (zero backlash: separation and back contact at one instant)
-            # fires at once: the new mode has zero duration
-            for _ in range(4):
-                g0, gd0 = m.eval_guards(te, xe, p, d, w_ref)
-                now = [(gj, dj, kj, ndj) for gj, dj, kj, ndj in m.active_guards(d)
-                       if gj != masked[0] and dj * g0[gj] >= 0 and dj * gd0[gj] > 0]
-                if not now:
-                    break
-                gj, dj, kj, ndj = now[0]
-                d_old, d = d, np.asarray(ndj, float)
-                events.append(_event(te, kj, xe, m.mode_name(d_old) + "->" + m.mode_name(d), dj, gj, d))
-                if record:
-                    ds[-1] = d.copy()  # the zero-duration mode leaves no sample
-                masked = (gj, masked[1])
+            d, masked = self._switch(p, w_ref, te, xe, d, (gi, direc, kind, nd), events,
+                                     (ts, xs, ds) if record else None)
             ev_count += 1
             if ev_count > o.max_events_per_period:
                 if te - ev_budget_t < 2 * pitch_time:
@@ -576,6 +559,38 @@ class Simulator:
         order = np.argsort(np.array(ts), kind="stable")  # output events were logged out of order
         events.sort(key=lambda e: e.t)
         return (np.array(ts)[order], np.array(xs)[order], np.array(ds)[order], events, secs)
+
+    def _switch(self, p, w_ref, te, xe, d, entry, events, rec):
+        """The mode change of the active-guard ``entry`` ``(guard, direction,
+        kind, new mode)`` at the located ``(te, xe)``: logged, the after-side
+        sample recorded (``rec = (ts, xs, ds)`` or ``None``), and the cascade
+        of guards of the new mode already at or past zero.  Returns the new
+        mode and the mask ``(guard, until)`` of the flank just crossed."""
+        m, o = self.model, self.opts
+        gi, direc, kind, nd = entry
+        d_old, d = d, np.asarray(nd, float)
+        events.append(_event(te, kind, xe, m.mode_name(d_old) + "->" + m.mode_name(d), direc, gi, d))
+        if rec is not None:
+            rec[0].append(te); rec[1].append(xe.copy()); rec[2].append(d.copy())
+        # the flank just crossed is active again in the new mode (other
+        # direction); it must not re-fire on round-off at once
+        masked = (gi, te + max(1e-12, 10 * o.event_tol))
+        # a guard of the new mode already at or past zero and moving on
+        # (zero backlash: separation and back contact at one instant)
+        # fires at once: the new mode has zero duration
+        for _ in range(4):
+            g0, gd0 = m.eval_guards(te, xe, p, d, w_ref)
+            now = [(gj, dj, kj, ndj) for gj, dj, kj, ndj in m.active_guards(d)
+                   if gj != masked[0] and dj * g0[gj] >= 0 and dj * gd0[gj] > 0]
+            if not now:
+                break
+            gj, dj, kj, ndj = now[0]
+            d_old, d = d, np.asarray(ndj, float)
+            events.append(_event(te, kj, xe, m.mode_name(d_old) + "->" + m.mode_name(d), dj, gj, d))
+            if rec is not None:
+                rec[2][-1] = d.copy()  # the zero-duration mode leaves no sample
+            masked = (gj, masked[1])
+        return d, masked
 
     def _spacing(self, pitch_time, t, x, pv, d, w_ref):
         """Grid spacing: ``points_per_period`` per mesh period and

@@ -55,6 +55,7 @@ from .model import DRIVE, BACK, SEPARATED, ND
 from .motor import operating_speed
 from .params import ParameterSet
 from .simulate import OutputEvent, Simulator, Solution, SolverOptions, static_equilibrium
+from .phaseflow import phase_flow
 
 METHODS = ("newton", "run_in")
 
@@ -643,8 +644,8 @@ def _analyse(model, p, w, sim, coords, y, ncyc, analyse_periods, tol, options, n
         x0 = coords.to_state(y, w)
         d0 = model.initial_mode(x0, p, 0.0, w)
         try:
-            if coords.autonomous:
-                run = sim.run(p, x0, 0.0, d0, w, sections=ncyc, record=True, log_outputs=True)
+            if coords.autonomous:  # stiffness phase by stiffness phase (mgtool.phaseflow)
+                run = phase_flow(sim).run(p, x0, 0.0, d0, w, sections=ncyc, record=True, log_outputs=True)
             else:  # whole train periods of time (a speed-prescribed body)
                 run = sim.run(p, x0, 0.0, d0, w, t_end=ncyc * _mesh_period(model, p, w, coords),
                               record=True, log_outputs=True, final_section=True)

@@ -1,0 +1,246 @@
+"""The event-located flow integrated stiffness phase by stiffness phase.
+
+The stiffness phases of the first mesh are intervals of its driving body's
+angle ``s``: phase ``k`` of tooth ``n`` ends at ``s = (n + end_k) * pitch``.
+With ``s`` as the independent variable (the time ``t`` becomes a state in
+place of that body's co-rotating angle, ``ds/dt`` its speed, positive in a
+running drive) each phase is **one integrator call** from its start to its
+fixed end: no overshoot, no bracketing or location of the stiffness guards,
+the state at the end exact to the integration tolerance.  The quadratures
+(time integrals of the logged outputs) are integrated as states of the same
+call, which costs CVODES a few per cent where its separate quadratures cost
+~40 %.
+
+Everything else is the machinery of :class:`mgtool.simulate.Simulator`: on
+each phase's output grid the remaining active guards (contact and back
+contact of every mesh, the phases of the other meshes) and the output events
+are bracketed and located on the quintic Hermite of each function; a guard
+crossing inside the phase ends the call there, the mode changes, and the next
+call runs from the event to the phase end.  :meth:`PhaseFlow.run` returns what
+:meth:`Simulator.run` returns, so the two are interchangeable;
+``tests/test_phaseflow.py`` compares them event by event.
+"""
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+
+from .errors import SolverError
+from .simulate import _event
+
+#: output-grid sizes of the compiled phase integrators (one per size, lazily)
+DENSITY = 2.0
+_SIZES = (8, 12, 16, 24, 32, 48, 64, 96, 128, 192, 256, 384, 512, 768, 1024, 1536, 2048, 3072, 4096, 6144, 8192)
+
+
+class PhaseFlow:
+    """Phase-by-phase integration for one :class:`Simulator` (its model,
+    options, quadratures and events).  ``applicable`` is False when the first
+    mesh's driving body is speed-prescribed (its angle is then the time)."""
+
+    def __init__(self, sim):
+        self.sim = sim
+        m = sim.model
+        self.model = m
+        free = m.free_bodies
+        a = m.meshes[0].a if m.meshes else None
+        self.applicable = a is not None and a in free
+        if not self.applicable:
+            return
+        nx = m.nx
+        self.ia = ia = free.index(a)
+        self.anchor = a
+        self.nq = nq = len(sim.quad_names)
+        self.scale = scale = np.array(sim.scale, float)
+        # states as in Simulator.run (the same scaling, so the same error
+        # test); the time is not a state: theta_a = phi_a + g_a w t = s gives
+        # t = (s - phi_a) / (g_a w), exact to the accuracy of phi_a
+        z = ca.SX.sym("z", nx + nq)
+        sigma = ca.SX.sym("sigma")
+        s0, span = ca.SX.sym("s0"), ca.SX.sym("span")
+        qscale = ca.SX.sym("qscale", nq)
+        w = m._w
+        s = s0 + span * sigma
+        x = z[:nx] * ca.DM(scale)
+        t = (s - x[ia]) / (m.ratio_expr[a] * w)
+        f = m.f_ode(t, x, m._p, m._d, w)
+        omega_a = ca.substitute(m.sym.omega[a], ca.vertcat(m._t, m._x), ca.vertcat(t, x))
+        dz = f / ca.DM(scale)
+        if nq:
+            dz = ca.vertcat(dz, sim._f_quad(t, x, m._p, m._d, w) / qscale)
+        self._dae = {"x": z, "p": ca.vertcat(m._p, m._d, w, s0, span, qscale), "t": sigma,
+                     "ode": dz * span / omega_a}
+        self._omega = ca.Function("omega_anchor", [m._t, m._x, m._p, m._d, m._w], [m.sym.omega[a]])
+        self._F = {}
+
+    def _integrator(self, n):
+        if n not in self._F:
+            o = self.sim.opts
+            # the quadrature states are scaled so that they take no part in the
+            # error test (as CVODES quadratures without error control); the
+            # tolerances are tightened by the dilution of the WRMS norm by their
+            # ~zero terms, so the states see exactly the test of Simulator.run
+            nx = self.model.nx
+            c = math.sqrt(nx / (nx + self.nq))
+            self._F[n] = ca.integrator(f"phase_{n}", o.method, self._dae, 0.0,
+                                       list(np.linspace(0.0, 1.0, n + 1)[1:]),
+                                       {"abstol": o.atol * c, "reltol": o.rtol * c, "max_num_steps": 200000})
+        return self._F[n]
+
+    def _integrate(self, x, t, s0, span, n, d, pv, w, qscale):
+        """States, times and quadratures (since the call's start) on the
+        call's grid of ``n + 1`` points in ``s``."""
+        sim, ia, nx = self.sim, self.ia, self.model.nx
+        F = self._integrator(n)
+        z0 = np.r_[x / self.scale, np.zeros(self.nq)]
+        sim.calls += 1
+        try:
+            r = F(x0=z0, p=np.r_[pv, d, w, s0, span, qscale])
+        except RuntimeError as e:
+            raise SolverError(
+                f"{sim.opts.method.upper()} failed integrating stiffness phase from t = {t:.9g} s "
+                f"({str(e).splitlines()[-1][:200]}); state {np.array2string(x, precision=4)}. "
+                f"Try a looser rtol/atol, a smaller angle_scale/rate_scale, or check the parameters",
+                t=t, mode=self.model.mode_name(d), state=x) from e
+        sim.steps += int(F.stats().get("nsteps", 0))
+        Z = np.array(r["xf"])
+        X = np.column_stack([x, Z[:nx] * self.scale[:, None]])
+        T = np.r_[t, (s0 + span * self._grid(n)[1:] - X[ia, 1:]) / (self._ga * w)]
+        Q = np.column_stack([np.zeros(self.nq), Z[nx:] * qscale[:, None]])
+        return T, X, Q
+
+    def _qscale(self, x, t, d, pv, w, nph, period):
+        """Scale of each quadrature state: 1e3 times its integral over a
+        mesh period at the start state's integrand (the largest over the
+        first mesh's phases), so its local error is ~1e-3 of its tolerance."""
+        if not self.nq:
+            return np.zeros(0)
+        q = np.zeros(self.nq)
+        for ph in range(nph):
+            dd = np.array(d, float); dd[1] = ph
+            q = np.maximum(q, np.abs(np.array(self.sim._f_quad(t, x, pv, dd, w)).ravel()))
+        qs = 1e3 * q * period
+        return np.where(qs > 0, qs, 1.0)
+
+    def _grid(self, n):
+        g = self.__dict__.setdefault("_grids", {})
+        if n not in g:
+            g[n] = np.linspace(0.0, 1.0, n + 1)
+        return g[n]
+
+    def run(self, p, x0, t0: float, d0, w_ref: float, *, sections: int, record: bool = True,
+            log_outputs: bool = True):
+        """:meth:`Simulator.run` up to the ``sections``-th Poincare section,
+        phase by phase (same return value)."""
+        from .steady import _phase_table  # the numeric phase table (steady imports this module)
+        sim, m, o = self.sim, self.model, self.sim.opts
+        nx, ng, ne = m.nx, sim.ng, sim.n_ev
+        pv = np.asarray(p.vector(), float)
+        x = np.asarray(x0, float).copy()
+        d = np.asarray(d0, float).copy()
+        t = float(t0)
+        teeth, table = _phase_table(m, p)[0]
+        pitch = 2 * math.pi / teeth
+        ends = table[:, 1]
+        self._ga = ga = m.ratios(p)[self.anchor]
+        pitch_time = sim._pitch_time(p, w_ref)
+        spacing = sim._spacing(pitch_time, t, x, pv, d, w_ref)
+        qscale = self._qscale(x, t, d, pv, w_ref, len(ends), pitch_time)
+        ts, xs, ds, events, secs = [t], [x.copy()], [d.copy()], [], []
+        rec = (ts, xs, ds) if record else None
+        masked = None
+        n_sec, ev_count, ev_budget_t = 0, 0, t
+        qsum = np.zeros(self.nq)
+        while n_sec < sections:
+            s = x[self.ia] + ga * w_ref * t
+            om = float(self._omega(t, x, pv, d, w_ref))
+            if not om > 0:
+                raise SolverError(f"the driving body {self.anchor!r} of the first mesh turns backwards "
+                                  f"(speed {om:.4g} rad/s): its angle cannot be the independent variable",
+                                  t=t, mode=m.mode_name(d), state=x)
+            s_end = (d[0] + ends[int(d[1])]) * pitch
+            span = s_end - s
+            if not span > 0:
+                raise SolverError(f"phase end {s_end:.12g} rad at or behind the driving angle {s:.12g} rad",
+                                  t=t, mode=m.mode_name(d), state=x)
+            need = span / om / spacing * DENSITY
+            if need > _SIZES[-1]:  # a long phase: in pieces of the largest grid
+                span, need = _SIZES[-1] / DENSITY * spacing * om, _SIZES[-1]
+            n = next(k for k in _SIZES if k >= need)
+            T, X, Q = self._integrate(x, t, s, span, n, d, pv, w_ref, qscale)
+            at_end = span == s_end - s
+            A = sim._eval_many(sim._f_on_grid, T, X, d, pv, w_ref)
+            G, Gd = A[:ng], A[ng:2 * ng]
+            E, Ed = A[2 * ng:2 * ng + ne], A[2 * ng + ne:]
+            win = sim._Window(sim, T, np.vstack([X, Q]), d, pv, w_ref)
+            # the first mesh's own phase guards end the call; the others are located
+            act = [a for a in m.active_guards(d) if a[0] >= 2]
+            best = None
+            if act:
+                arows = np.array([gi for gi, _, _, _ in act])
+                r, j, ta, tb, guess, _ = sim._brackets(T, G[arows], Gd[arows], [dr for _, dr, _, _ in act])
+                if masked and r.size:
+                    keep = ~((arows[r] == masked[0]) & (guess <= masked[1]))
+                    r, j, ta, tb, guess = r[keep], j[keep], ta[keep], tb[keep], guess[keep]
+                if r.size:
+                    te_all, Ye, ok = sim._locate(sim._f_g2, arows[r], win, G, Gd, j, ta, tb, guess)
+                    if ok.any():
+                        c = int(np.flatnonzero(ok)[np.argmin(te_all[ok])])
+                        best = (int(j[c]), float(te_all[c]), act[r[c]], Ye[:, c].copy())
+            t_stop = T[-1] if best is None else best[1]
+            if log_outputs and ne:
+                r, j, ta, tb, guess, sg = sim._brackets(T, E, Ed, sim.ev_dirs)
+                tb = np.minimum(tb, t_stop)
+                keep = (guess > t + 1e-15) & (ta < tb) & (guess <= t_stop)
+                r, j, ta, tb, guess, sg = r[keep], j[keep], ta[keep], tb[keep], guess[keep], sg[keep]
+                if r.size:
+                    tl, Yl, ok = sim._locate(sim._f_e2, r, win, E, Ed, j, ta, tb, guess)
+                    for c in np.flatnonzero(ok & (tl > t + 1e-15) & (tl <= t_stop)):
+                        events.append(_event(tl[c], sim.ev_kinds[r[c]], Yl[:nx, c], m.mode_name(d), sg[c]))
+                        if record:
+                            ts.append(float(tl[c])); xs.append(Yl[:nx, c].copy()); ds.append(d.copy())
+            if best is None:
+                k = len(T) - 1
+                te, xe, qe = float(T[-1]), X[:, -1].copy(), Q[:, -1]
+                entry = next(a for a in m.active_guards(d) if a[0] == 0) if at_end else None
+            else:
+                k, te, entry, ye = best
+                xe, qe = ye[:nx].copy(), ye[nx:]
+            qsum = qsum + qe
+            if record:
+                ts.extend(T[1:k + 1]); xs.extend(X[:, 1:k + 1].T); ds.extend([d.copy()] * k)
+                if best is not None:
+                    ts.append(te); xs.append(xe.copy()); ds.append(d.copy())
+            t, x = te, xe
+            if entry is None:  # a piece of a long phase: no mode change
+                continue
+            if best is None:
+                xe = X[:, -1].copy()
+            d_before = d
+            d, masked = sim._switch(p, w_ref, te, xe, d, entry, events, rec)
+            ev_count += 1
+            if ev_count > o.max_events_per_period:
+                if te - ev_budget_t < 2 * pitch_time:
+                    raise SolverError(
+                        f"more than {o.max_events_per_period} mode changes within two mesh periods "
+                        f"(chattering contact near separation?); last event {entry[2]}. Try a larger "
+                        f"backlash, more mesh damping c_m, or raise max_events_per_period",
+                        t=te, mode=m.mode_name(d), state=xe)
+                ev_count, ev_budget_t = 0, te
+            if d[0] != d_before[0]:
+                secs.append((te, xe.copy(), qsum.copy()))
+                qsum = np.zeros(self.nq)
+                n_sec += 1
+        order = np.argsort(np.array(ts), kind="stable")  # output events were logged out of order
+        events.sort(key=lambda e: e.t)
+        return (np.array(ts)[order], np.array(xs)[order], np.array(ds)[order], events, secs)
+
+
+def phase_flow(sim) -> PhaseFlow:
+    """The :class:`PhaseFlow` of a simulator, compiled once."""
+    pf = sim.__dict__.get("_phase_flow")
+    if pf is None:
+        pf = sim.__dict__["_phase_flow"] = PhaseFlow(sim)
+    return pf
