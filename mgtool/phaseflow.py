@@ -111,18 +111,24 @@ class PhaseFlow:
         Q = np.column_stack([np.zeros(self.nq), Z[nx:] * qscale[:, None]])
         return T, X, Q
 
-    def _qscale(self, x, t, d, pv, w, nph, period):
+    def _qscale(self, x, t, d, pv, w, period):
         """Scale of each quadrature state: 1e3 times its integral over a
         mesh period at the start state's integrand (the largest over the
-        first mesh's phases), so its local error is ~1e-3 of its tolerance."""
+        meshes' stiffness phases), so its local error is ~1e-3 of its
+        tolerance and it takes no part in the step-size control."""
         if not self.nq:
             return np.zeros(0)
+        from .model import ND
+        m = self.model
         q = np.zeros(self.nq)
-        for ph in range(nph):
-            dd = np.array(d, float); dd[1] = ph
+        for ph in range(max(len(mj.phases) for mj in m.meshes)):
+            dd = np.array(d, float)
+            for j, mj in enumerate(m.meshes):  # every mesh in its phase ph (its ramps too)
+                dd[ND * j + 1] = min(ph, len(mj.phases) - 1)
             q = np.maximum(q, np.abs(np.array(self.sim._f_quad(t, x, pv, dd, w)).ravel()))
         qs = 1e3 * q * period
-        return np.where(qs > 0, qs, 1.0)
+        # an integrand that is zero here gets the largest scale: out of the test
+        return np.where(qs > 0, qs, np.max(qs) if np.max(qs) > 0 else 1.0)
 
     def _grid(self, n):
         g = self.__dict__.setdefault("_grids", {})
@@ -147,7 +153,7 @@ class PhaseFlow:
         self._ga = ga = m.ratios(p)[self.anchor]
         pitch_time = sim._pitch_time(p, w_ref)
         spacing = sim._spacing(pitch_time, t, x, pv, d, w_ref)
-        qscale = self._qscale(x, t, d, pv, w_ref, len(ends), pitch_time)
+        qscale = self._qscale(x, t, d, pv, w_ref, pitch_time)
         ts, xs, ds, events, secs = [t], [x.copy()], [d.copy()], [], []
         rec = (ts, xs, ds) if record else None
         masked = None

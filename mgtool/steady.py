@@ -214,6 +214,7 @@ class SectionMap:
         fx = model.f_ode(model._t, model._x, model._p, mode_from_state(model), w)
         self.f_jac = ca.Function("jac_mode_free", [model._t, model._x, model._p, w],
                                  [ca.jacobian(fx, model._x)])
+        self.f_mode = ca.Function("mode_free_d", [model._t, model._x, model._p, w], [mode_from_state(model)])
         pp = ca.vertcat(model._p, w, tscale, ca.SX.sym("span"))
         span = pp[-1]
         # s runs over [0, span] as span * sigma, sigma in [0, 1]
@@ -264,19 +265,94 @@ class SectionMap:
         self.last = (T, X)
         return coords.to_section(X[-1], w), float(T[-1]), X
 
+    def _modes(self, p, w):
+        """The discrete state (from the state) at the last orbit's samples, ``(nd, N)``."""
+        T, X = self.last
+        if getattr(self, "_modes_of", None) is not self.last:
+            self._D = np.array(self.f_mode.map(len(T))(T[None, :], X.T, p.vector(), w))
+            self._modes_of = self.last
+        return self._D
+
+    def changes_contact(self, p, w) -> bool:
+        """Whether a mesh changes contact along the last evaluated orbit."""
+        D = self._modes(p, w)
+        return bool(np.any(D[2::ND, 1:] != D[2::ND, :-1]))
+
     def jacobian(self, p: ParameterSet, w: float, coords: SectionCoordinates) -> np.ndarray:
         """Jacobian of the map from the linearised flow along the last
-        evaluated orbit: ``prod expm(A(x_i) dt_i)`` over its samples (``A`` at
-        the sample interval's midpoint state, so tooth separation and the
-        stiffness phases enter with the durations they have on that orbit)."""
+        evaluated orbit.
+
+        The orbit's samples are grouped into runs of one mode (tooth,
+        stiffness phase, contact of every mesh, from the state); each run
+        contributes ``expm(A dt)`` with ``A`` the exact Jacobian at its middle
+        (a stiffness ramp in three pieces), and each contact change the
+        saltation matrix ``I + (f+ - f-) n^T / (dg/dt)`` of its flank guard
+        ``g`` (the damper force jumps there), at the crossing interpolated
+        between the samples.  So tooth separation enters with the durations
+        and jumps it has on that orbit."""
+        m = self.model
         T, X = self.last
-        tm = 0.5 * (T[1:] + T[:-1])
-        Xm = 0.5 * (X[1:] + X[:-1])
-        F = self.f_jac.map(len(tm))
-        A = np.array(F(tm[None, :], Xm.T, p.vector(), w)).reshape(self.model.nx, len(tm), self.model.nx)
-        M = np.eye(self.model.nx)
-        for i, dt in enumerate(np.diff(T)):
-            M = _expm(A[:, i, :], dt) @ M
+        pv = p.vector()
+        D = self._modes(p, w)
+        nx = m.nx
+        # cut points: sample index i where the mode of i differs from that of i+1
+        change = np.flatnonzero(np.any(D[:, 1:] != D[:, :-1], axis=0))
+        # each piece: (t_start, x_start, t_end, x_end, mode); a contact change is
+        # placed at its flank's crossing, a phase change at the later sample
+        pieces, jumps = [], []
+        t_a, x_a, i_a = T[0], X[0], 0
+        for i in change:
+            d0, d1 = D[:, i], D[:, i + 1]
+            ct = np.flatnonzero(d0[2::ND] != d1[2::ND])
+            tc, xc = T[i + 1], X[i + 1]
+            jump = None
+            if ct.size == 1:
+                j = int(ct[0])
+                gi = 4 * j + (2 if DRIVE in (d0[ND * j + 2], d1[ND * j + 2]) else 3)
+                g0 = float(m.eval_guards(T[i], X[i], p, d0, w)[0][gi])
+                g1 = float(m.eval_guards(T[i + 1], X[i + 1], p, d0, w)[0][gi])
+                frac = g0 / (g0 - g1) if g0 != g1 else 0.5
+                frac = min(max(frac, 0.0), 1.0)
+                tc, xc = T[i] + frac * (T[i + 1] - T[i]), X[i] + frac * (X[i + 1] - X[i])
+                da = d0.copy(); da[ND * j + 2] = d1[ND * j + 2]
+                jump = (tc, xc, d0, da, gi)
+            pieces.append((t_a, x_a, tc, xc, D[:, i_a]))
+            jumps.append(jump)
+            t_a, x_a, i_a = tc, xc, i + 1
+        pieces.append((t_a, x_a, T[-1], X[-1], D[:, i_a]))
+        jumps.append(None)
+        # every piece's matrix exponentials in one mapped Jacobian call and one
+        # batched eigendecomposition
+        tq, xq, dq, hq, owner = [], [], [], [], []
+        for i, (ta, xa, tb, xb, d) in enumerate(pieces):
+            dur = tb - ta
+            if dur > 0:
+                ph = m.meshes[0].phases[int(d[1])] if m.meshes else None
+                k = 3 if ph is not None and ph.name.startswith("ramp") else 1
+                for q in range(k):
+                    f = (q + 0.5) / k
+                    tq.append(ta + f * dur); xq.append(xa + f * (xb - xa)); dq.append(d)
+                    hq.append(dur / k); owner.append(i)
+        E = {}
+        if tq:
+            K = len(tq)
+            A = np.array(m.f_jac.map(K)(np.array(tq)[None, :], np.array(xq).T, pv, np.array(dq).T, w))
+            A = A.reshape(nx, K, nx).transpose(1, 0, 2)
+            Ex = _expm_batch(A, np.array(hq))
+            for i, e in zip(owner, Ex):
+                E[i] = e @ E[i] if i in E else e
+        M = np.eye(nx)
+        for i, jump in enumerate(jumps):
+            if i in E:
+                M = E[i] @ M
+            if jump is not None:
+                tc, xc, d0, da, gi = jump
+                fm = np.array(m.f_ode(tc, xc, pv, d0, w)).ravel()
+                fp = np.array(m.f_ode(tc, xc, pv, da, w)).ravel()
+                n = np.array(m.f_guard_jac(tc, xc, pv, d0, w))[gi]
+                gdot = float(m.eval_guards(tc, xc, p, d0, w)[1][gi])
+                if abs(gdot) > 0:
+                    M = (np.eye(nx) + np.outer(fp - fm, n) / gdot) @ M
         return coords.R @ M @ coords.E
 
 
@@ -329,16 +405,35 @@ def linearised_jacobian(model, p: ParameterSet, w: float, coords: SectionCoordin
     for j, (_, ph) in enumerate(table[1:], start=1):
         d[ND * j + 3] = float(np.sum((ph[:, 2] + ph[:, 3]) / 2 * (ph[:, 1] - ph[:, 0])))
     x = np.zeros(nx)
-    M = np.eye(nx)
+    ds, hs = [], []
     for start, end, k0, k1 in table[0][1]:
         dur = (end - start) * period
         pieces = 1 if k0 == k1 else 3
         for q in range(pieces):
             d[3] = k0 + (k1 - k0) * (q + 0.5) / pieces
-            A = np.array(model.f_jac(0.0, x, pv, d, w))
-            M = _expm(A, dur / pieces) @ M
+            ds.append(d.copy()); hs.append(dur / pieces)
+    K = len(ds)
+    A = np.array(model.f_jac.map(K)(0.0, x, pv, np.array(ds).T, w)).reshape(nx, K, nx).transpose(1, 0, 2)
+    M = np.eye(nx)
+    for e in _expm_batch(A, np.array(hs)):
+        M = e @ M
     M = np.linalg.matrix_power(M, int(cycles))
     return coords.R @ M @ coords.E
+
+
+def _expm_batch(A, t):
+    """``expm(A_i t_i)`` of a stack ``A`` ``(k, n, n)`` (one batched
+    eigendecomposition; :func:`_expm` for an ill-conditioned one)."""
+    lam, V = np.linalg.eig(A)
+    out = np.empty(A.shape)
+    cond = np.linalg.cond(V)
+    ok = cond < 1e8
+    if np.any(ok):
+        Vi = np.linalg.inv(V[ok])
+        out[ok] = np.real(np.einsum("kij,kj,kjl->kil", V[ok], np.exp(lam[ok] * t[ok, None]), Vi))
+    for i in np.flatnonzero(~ok):
+        out[i] = _expm(A[i], t[i])
+    return out
 
 
 def _expm(A, t):
@@ -453,7 +548,7 @@ def _scaled(r, scale):
     return float(np.max(np.abs(r) / scale))
 
 
-def _newton(smap, p, w, coords, y, J0, tol, max_iter, options) -> _NewtonResult:
+def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=False) -> _NewtonResult:
     """Newton-Broyden on ``P(y) - y`` of the mode-free section map."""
     floor = coords.floor(options)
     B = np.asarray(J0, float) - np.eye(len(y))
@@ -463,6 +558,10 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options) -> _NewtonResult:
     except SolverError as e:
         return _NewtonResult(y, B, math.inf, hist, False, f"the first map evaluation failed ({e})")
     r = yk - y
+    salted = False  # B built along an orbit that changes contact (with its saltations)
+    if rebuild_first and smap.changes_contact(p, w):
+        B = smap.jacobian(p, w, coords) - np.eye(len(y))
+        salted = True
     scale = np.maximum(np.ptp(X @ coords.R.T, axis=0), floor)
     err = _scaled(r, scale)
     hist.append(err)
@@ -472,7 +571,7 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options) -> _NewtonResult:
             dy = np.linalg.solve(B, -r)
         except np.linalg.LinAlgError:
             return _NewtonResult(y, B, err, hist, False, "the Newton matrix is singular (a multiplier at 1)")
-        if len(hist) >= 2 and err * (err / hist[-2]) < 0.1 * tol:
+        if len(hist) >= 2 and err * (err / hist[-2]) < 0.3 * tol:
             # the last contraction predicts a residual far below tol after this
             # step: take it unevaluated; the event-located check measures it
             return _NewtonResult(y + dy, B, err * (err / hist[-2]), hist, True, "converged (predicted)")
@@ -497,9 +596,12 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options) -> _NewtonResult:
         scale = np.maximum(np.ptp(X2 @ coords.R.T, axis=0), floor)
         err = _scaled(r, scale)
         hist.append(err)
-        if err > 0.05 * hist[-2] and not rebuilt:
+        contact = smap.changes_contact(p, w)
+        if (contact and not salted) or (err > 0.05 * hist[-2] and (not rebuilt or contact)):
+            salted = salted or contact
             # poor contraction (the linearised phases miss what this orbit does,
-            # e.g. tooth separation): the matrix along the orbit itself, once
+            # e.g. tooth separation): the matrix along the orbit itself (once;
+            # each time on an orbit that changes contact, whose separation moves)
             B = smap.jacobian(p, w, coords) - np.eye(len(y))
             rebuilt = True
         if len(hist) >= 4 and err > 0.5 * hist[-2] and err < 100 * tol and err > tol:
@@ -579,7 +681,7 @@ def steady_state(model, p: ParameterSet, options: SolverOptions = SolverOptions(
         y0 = coords.to_section(x0, w)
         J0 = jacobian if jacobian is not None and np.shape(jacobian) == (len(y0), len(y0)) else \
             linearised_jacobian(model, p, w, coords, ncyc)
-        nres = _newton(smap, p, w, coords, y0, J0, tol, max_newton, options)
+        nres = _newton(smap, p, w, coords, y0, J0, tol, max_newton, options, rebuild_first=jacobian is None)
         runs = smap.calls
         mu = np.linalg.eigvals(nres.B + np.eye(len(y0)))
         rho = float(np.max(np.abs(mu))) if mu.size else 0.0
