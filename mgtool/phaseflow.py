@@ -171,6 +171,15 @@ class PhaseFlow:
             if not span > 0:
                 raise SolverError(f"phase end {s_end:.12g} rad at or behind the driving angle {s:.12g} rad",
                                   t=t, mode=m.mode_name(d), state=x)
+            # end the call just past the predicted next crossing of another
+            # guard (contact, the other meshes' phases), as Simulator.run does:
+            # little is integrated beyond it and thrown away
+            act = [a for a in m.active_guards(d) if a[0] >= 2]
+            if act:
+                g0, gd0 = m.eval_guards(t, x, p, d, w_ref)
+                for gi, direc, _, _ in act:
+                    if direc * gd0[gi] > 0 and direc * g0[gi] < 0:
+                        span = min(span, (-g0[gi] / gd0[gi] * 1.02 + 0.5 * spacing) * om)
             need = span / om / spacing * DENSITY
             if need > _SIZES[-1]:  # a long phase: in pieces of the largest grid
                 span, need = _SIZES[-1] / DENSITY * spacing * om, _SIZES[-1]
@@ -182,7 +191,6 @@ class PhaseFlow:
             E, Ed = A[2 * ng:2 * ng + ne], A[2 * ng + ne:]
             win = sim._Window(sim, T, np.vstack([X, Q]), d, pv, w_ref)
             # the first mesh's own phase guards end the call; the others are located
-            act = [a for a in m.active_guards(d) if a[0] >= 2]
             best = None
             if act:
                 arows = np.array([gi for gi, _, _, _ in act])

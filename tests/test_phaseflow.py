@@ -1,0 +1,92 @@
+"""The phase-by-phase flow (mgtool.phaseflow) against Simulator.run.
+
+Both integrate the same hybrid model with every mode change and output event
+located; they differ in the independent variable (the driving gear's angle,
+one call per stiffness phase, vs the time in windows) and in how the
+quadratures are carried (scaled states vs CVODES quadratures).  So every
+event must agree in kind, order, time and state to the integration
+tolerance, and so must the section states and the time integrals.
+"""
+import numpy as np
+import pytest
+
+from mgtool.loading import load_model
+from mgtool.phaseflow import phase_flow
+from mgtool.simulate import SolverOptions
+from mgtool.steady import _cached_simulator, steady_state
+
+
+def _both(model, p, sections=None):
+    ss = steady_state(model, p)
+    sim = _cached_simulator(model, SolverOptions(), (), None)
+    x0, w = ss.solution.x[0], ss.solution.w_ref
+    d0 = model.initial_mode(x0, p, 0.0, w)
+    n = sections or ss.section_cycles
+    return sim, sim.run(p, x0, 0.0, d0, w, sections=n), phase_flow(sim).run(p, x0, 0.0, d0, w, sections=n)
+
+
+@pytest.mark.parametrize("J_l", [3e-4, 7.5e-3])  # no separation; tooth separation every cycle
+def test_paper_model_events_agree(J_l):
+    m = load_model("paper_4dof")
+    p = m.default_params().replace(J_l=J_l)
+    sim, r1, r2 = _both(m, p, sections=2)
+    e1, e2 = r1[3], r2[3]
+    assert [e.kind for e in e1] == [e.kind for e in e2]
+    assert [e.mode for e in e1] == [e.mode for e in e2]
+    if J_l > 1e-3:
+        assert any("separation" in e.kind for e in e1)
+    t1, t2 = np.array([e.t for e in e1]), np.array([e.t for e in e2])
+    np.testing.assert_allclose(t2, t1, rtol=0, atol=1e-11)  # s (a mesh period is 1.6e-3 s)
+    for a, b in zip(e1, e2):
+        np.testing.assert_allclose(b.x / sim.scale, a.x / sim.scale, rtol=0, atol=2e-3)  # 1e-9 rad, 2e-6 rad/s
+    # section states and the integrals of force, force^2, powers over each section
+    assert len(r1[4]) == len(r2[4]) == 2
+    for (ta, xa, qa), (tb, xb, qb) in zip(r1[4], r2[4]):
+        assert abs(ta - tb) < 1e-14
+        np.testing.assert_allclose(xb / sim.scale, xa / sim.scale, rtol=0, atol=2e-3)
+        big = np.abs(qa) > 1e-3 * np.max(np.abs(qa))  # integrals of size (the net power is ~0)
+        np.testing.assert_allclose(qb[big], qa[big], rtol=1e-8)
+    # the recorded samples hold both sides of every mode change
+    for e in e2:
+        if "->" in e.mode:
+            assert np.sum(r2[0] == e.t) >= 2
+
+
+def test_phase_ends_are_exact():
+    """The mode changes of the first mesh fall where its mesh position is the
+    phase end, to round-off: the phase end is the end of the call."""
+    m = load_model("paper_4dof")
+    p = m.default_params().replace(J_l=3e-4)
+    sim, _, r2 = _both(m, p)
+    w = steady_state(m, p).operating_speed
+    ends = [m.value(ph.end, p) for ph in m.meshes[0].phases]
+    changes = [e for e in r2[3] if e.guard == 0]
+    assert len(changes) == 4  # ramp start and end, twice per cycle
+    for e in changes:
+        i = np.flatnonzero(r2[0] == e.t)[0]  # the sample before the change (old mode)
+        pos = m.eval_outputs(e.t, e.x, p, r2[2][i], w)["mesh_position"]
+        assert min(abs(pos - end) for end in ends) < 1e-12
+
+
+def test_two_stage_train_agrees():
+    """Two meshes: the second mesh's stiffness phases are guards inside the
+    first mesh's phases, located as Simulator.run locates them."""
+    m = load_model("two_stage_reducer")
+    p = m.default_params()
+    sim, r1, r2 = _both(m, p)
+    k1 = [(e.kind, e.guard) for e in r1[3]]
+    k2 = [(e.kind, e.guard) for e in r2[3]]
+    assert k1 == k2
+    t1, t2 = np.array([e.t for e in r1[3]]), np.array([e.t for e in r2[3]])
+    np.testing.assert_allclose(t2, t1, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(r2[4][-1][1] / sim.scale, r1[4][-1][1] / sim.scale, rtol=0, atol=1e-2)
+
+
+def test_speed_prescribed_driver_is_not_applicable():
+    """With the first mesh's driving body speed-prescribed its angle is the
+    time: the phase flow declines and the steady state uses Simulator.run."""
+    m = load_model("gear_rattle_1dof")
+    sim = _cached_simulator(m, SolverOptions(), (), None)
+    assert not phase_flow(sim).applicable
+    ss = steady_state(m, m.default_params())
+    assert ss.periodic
