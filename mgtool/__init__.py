@@ -42,6 +42,41 @@ def __getattr__(name):
     return value
 
 
+#: module paths of earlier versions -> where the module lives now; ``import
+#: mgtool.cli_modal`` gives the very module object ``mgtool.cli.modal``
+MOVED_MODULES = {
+    "cli_extra": "cli.main", "cli_modal": "cli.modal", "cli_tspdr": "cli.tspdr", "cli_sweep": "cli.sweep",
+    "cli_periodic": "cli.periodic", "cli_continue": "cli.continue_", "cli_report": "cli.report",
+}
+
+
+class _MovedModuleFinder:
+    """Meta-path finder and loader of the old paths in :data:`MOVED_MODULES`:
+    the module is imported under its new name and bound to the old name too
+    (one module object, so a patch through either name is seen by both)."""
+
+    def find_spec(self, fullname, path=None, target=None):
+        package, _, old = fullname.rpartition(".")
+        if package != __name__ or old not in MOVED_MODULES:
+            return None
+        import importlib.util
+        return importlib.util.spec_from_loader(fullname, self)
+
+    def create_module(self, spec):
+        module = importlib.import_module(f"{__name__}.{MOVED_MODULES[spec.name.rpartition('.')[2]]}")
+        spec.loader_state = module.__spec__
+        return module
+
+    def exec_module(self, module):
+        # the import system has set the alias's spec on the module: give it back its own
+        module.__spec__ = module.__spec__.loader_state
+
+
+import sys as _sys  # noqa: E402
+
+if not any(type(f).__name__ == "_MovedModuleFinder" for f in _sys.meta_path):
+    _sys.meta_path.insert(0, _MovedModuleFinder())
+
 from . import display as _display  # noqa: E402  (reprs, tables, to_json of the results)
 
 _display.install()

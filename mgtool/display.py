@@ -203,21 +203,21 @@ def steady_json(ss) -> dict:
 def margin_result_json(r) -> dict:
     """The document ``mgtool margins --json`` writes, for the reading of
     the analysis that made ``r``."""
+    from .cli.tspdr import margins_document
     from .jsonio import strict
-    from .cli_tspdr import margins_document
     return strict(margins_document(r.model, r.steady.solution.params, r.config, r.margins, r.steady))
 
 
 def critical_json(c) -> dict:
     """The document ``mgtool critical --json`` writes."""
+    from .cli.tspdr import critical_document
     from .jsonio import strict
-    from .cli_tspdr import critical_document
     return strict(critical_document(c, c.model))
 
 
 def periodic_json(orb) -> dict:
     """The document ``mgtool periodic --json`` writes."""
-    from .cli_periodic import periodic_document
+    from .cli.periodic import periodic_document
     from .jsonio import strict
     return strict(periodic_document(orb))
 

@@ -46,6 +46,12 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
+#: the fast test subset of the sweep's modules (grid, point, store)
+SWEEP_TESTS = ["tests/test_sweep_values.py",
+               "tests/test_cli_success.py::test_sweep_points_file_with_spectrum_and_floquet",
+               "tests/test_cli_success.py::test_sweep_sample_with_plot", "tests/test_sweep.py",
+               "-k", "not kill_midway and not dask"]
+
 #: per module: the functions whose bodies are mutated, the fast test subset
 TARGETS = {
     "mgtool/margins.py": (
@@ -68,12 +74,12 @@ TARGETS = {
     "mgtool/reduce.py": (
         ("cccoi_rm", "cap", "cpp", "partition_trajectories", "partitions", "_check_partition"),
         ["tests/test_reduce.py", "tests/test_pinned.py::test_table2_margins_are_pinned"]),
-    "mgtool/sweep.py": (
-        ("Study.point_values", "Study.shape", "compute_point", "_margins", "assemble", "parse_axis",
-         "sample_points", "parse_range", "read_points", "_floats", "_var_table"),
-        ["tests/test_sweep_values.py", "tests/test_cli_success.py::test_sweep_points_file_with_spectrum_and_floquet",
-         "tests/test_cli_success.py::test_sweep_sample_with_plot", "tests/test_sweep.py",
-         "-k", "not kill_midway and not dask"]),
+    "mgtool/sweep/grid.py": (
+        ("Study.point_values", "Study.shape", "parse_axis", "sample_points", "parse_range", "read_points",
+         "_floats"),
+        SWEEP_TESTS),
+    "mgtool/sweep/point.py": (("compute_point", "_margins"), SWEEP_TESTS),
+    "mgtool/sweep/store.py": (("assemble", "_var_table"), SWEEP_TESTS),
 }
 
 #: the four mutations of issue 13: (module, original text, mutated text)
@@ -86,13 +92,13 @@ NAMED = {
     "Eq. (10): R after P instead of after Q": (
         "mgtool/margins.py", "Q is not None and e.t > Q.t), None)", "Q is not None and e.t > alt.t), None)"),
     "sweep grid transposed": (
-        "mgtool/sweep.py", 'indexing="ij")', 'indexing="xy")'),
+        "mgtool/sweep/grid.py", 'indexing="ij")', 'indexing="xy")'),
 }
 #: the subsets the named mutants run against (the CI tests that must catch them)
 NAMED_TESTS = {
     "mgtool/tspdr.py": ["tests/test_pinned.py::test_critical_values_are_pinned"],
     "mgtool/margins.py": ["tests/test_pinned.py::test_table2_margins_are_pinned"],
-    "mgtool/sweep.py": ["tests/test_sweep_values.py"],
+    "mgtool/sweep/grid.py": ["tests/test_sweep_values.py"],
 }
 
 

@@ -5,15 +5,15 @@ from __future__ import annotations
 
 import math
 
-from .cli import _common, _setup, int_at_least, parse_pair, positive_float, register
-from .errors import ParameterError
+from ..errors import ParameterError
+from .common import _common, _setup, int_at_least, parse_pair, positive_float, register
 
 
 def cmd_continue(args):
-    from .bifurcation import continue_orbit
-    from .periodic import PeriodicSolver
-    from .progress import activity
-    from .report import write_json
+    from ..bifurcation import continue_orbit
+    from ..periodic import PeriodicSolver
+    from ..progress import activity
+    from ..report import write_json
     model, p, opts = _setup(args)
     lo, hi = parse_pair(args.range, increasing=False)
     if args.param not in p:
@@ -28,7 +28,7 @@ def cmd_continue(args):
     for b in br.bifurcations:
         print(f"  {b.kind} at {args.param} = {b.value:.9g} {unit} (multiplier {b.multiplier:.6g})")
     if args.json:
-        from . import __version__
+        from .. import __version__
         write_json({"mgtool_version": __version__, "model": model.name, "params": dict(p),
                     "param_units": {k: p.specs[k].unit for k in p}, "param": args.param, "unit": unit, "k": br.k,
                     "units": {"value": unit, "period": "s", "max_modulus": "1", "n_unstable": "count",

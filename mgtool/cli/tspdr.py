@@ -3,9 +3,9 @@ from __future__ import annotations
 
 import math
 
-from .cli import _common, _setup, int_at_least, parse_pair, positive_float, register
-from .cli import unit_interval as _unit_interval
-from .errors import ParameterError
+from ..errors import ParameterError
+from .common import _common, _setup, int_at_least, parse_pair, positive_float, register
+from .common import unit_interval as _unit_interval
 
 
 def margin_reasons(mg, config) -> dict:
@@ -59,7 +59,7 @@ def _reading_args(sp):
 
 
 def _config(args):
-    from .margins import reading
+    from ..margins import reading
     if not 0.0 <= args.marker <= 1.0:
         raise ParameterError(f"--marker {args.marker:g} outside the allowed range [0, 1]")
     rd = reading(args.reading)
@@ -70,7 +70,7 @@ def margins_document(model, p, config, mg, ss) -> dict:
     """The document ``mgtool margins --json`` writes (before strict JSON):
     the margins ``mg`` of the steady state ``ss`` at ``p`` with the reading
     ``config``, their units and why an undefined margin is undefined."""
-    from . import __version__
+    from .. import __version__
     data = {"mgtool_version": __version__, "model": model.name, "params": dict(p),
             "param_units": {k: p.specs[k].unit for k in p}, "periodic": ss.periodic,
             "state_names": list(model.state_names),
@@ -88,7 +88,7 @@ def margins_document(model, p, config, mg, ss) -> dict:
 def critical_document(res, model_name: str) -> dict:
     """The document ``mgtool critical --json`` writes (before strict JSON)
     for the :class:`~mgtool.tspdr.CriticalAnalysis` ``res``."""
-    from . import __version__
+    from .. import __version__
     unit = res.unit
     data = res.as_dict()
     data["critical"] = _with_reasons(data["critical"],
@@ -104,8 +104,8 @@ def critical_document(res, model_name: str) -> dict:
 
 
 def cmd_margins(args):
-    from .margins import MarginAnalysis, load_for_reading, reading
-    from .report import write_json
+    from ..margins import MarginAnalysis, load_for_reading, reading
+    from ..report import write_json
     model, p, opts = _setup(args)
     config, build = _config(args)
     if build:
@@ -128,9 +128,9 @@ def cmd_margins(args):
 
 
 def cmd_critical(args):
-    from .progress import bar, callback
-    from .report import write_json
-    from .tspdr import critical_values
+    from ..progress import bar, callback
+    from ..report import write_json
+    from ..tspdr import critical_values
     model, p, opts = _setup(args)
     lo, hi = parse_pair(args.range)
     base = {k: v for k, v in p.items() if v != model.default_params()[k]}
@@ -168,7 +168,7 @@ def cmd_critical(args):
     if args.json:
         write_json(critical_document(res, model.name), args.json)
     if args.plot:
-        from .plots_tspdr import plot_margins
+        from ..plots_tspdr import plot_margins
         plot_margins(res, args.plot)
         print(f"plot written to {args.plot}")
     return 0

@@ -18,8 +18,8 @@ from __future__ import annotations
 
 import math
 
-from .cli import register
-from .errors import ParameterError
+from ..errors import ParameterError
+from .common import register
 
 MODAL_UNITS = {
     "modes.frequency": "Hz (undamped natural frequency)",
@@ -59,7 +59,7 @@ ORDER_SPECTRUM_UNITS = {
 
 
 def _label(model, spec):
-    from .modal import parse_stiffness, stiffness_label
+    from ..modal import parse_stiffness, stiffness_label
     if isinstance(spec, str) and "=" in spec:
         return stiffness_label(model, spec)
     s = parse_stiffness(spec)
@@ -90,11 +90,11 @@ def _print_modes(model, spec, res):
 
 
 def cmd_modal(args):
-    from . import __version__
-    from .cli import _setup
-    from .modal import (STIFFNESS_KEYWORDS, invert_parameter, modal_analysis, per_mesh_stiffness,
+    from .. import __version__
+    from .common import _setup
+    from ..modal import (STIFFNESS_KEYWORDS, invert_parameter, modal_analysis, per_mesh_stiffness,
                         plot_mode_shapes, stiffness_combinations, stiffness_label, stiffness_levels)
-    from .report import write_json
+    from ..report import write_json
     model, p, _ = _setup(args)
     data = {"mgtool_version": __version__, "model": model.name, "units": MODAL_UNITS,
             "params": dict(p), "param_units": {k: p.specs[k].unit for k in p}}
@@ -153,11 +153,11 @@ def cmd_modal(args):
 
 
 def cmd_spectrum(args):
-    from . import __version__
-    from .cli import _setup
-    from .report import write_json
-    from .simulate import steady_state
-    from .spectrum import classify, mesh_force_spectrum, plot_spectrum
+    from .. import __version__
+    from .common import _setup
+    from ..report import write_json
+    from ..simulate import steady_state
+    from ..spectrum import classify, mesh_force_spectrum, plot_spectrum
     model, p, opts = _setup(args)
     if args.mesh is not None or len(model.meshes) > 1:
         return _order_spectrum(args, model, p, opts)
@@ -208,11 +208,11 @@ def _order_spectrum(args, model, p, opts):
     """``mgtool spectrum`` for a train of several meshes (or ``--mesh``): the
     force of every mesh (or the one named) over whole train periods, lines
     labelled in orders of every mesh and shaft."""
-    from . import __version__
-    from .motor import operating_speed
-    from .report import write_json
-    from .spectrum import order_spectrum, plot_order_spectra
-    from .train import train_steady_state
+    from .. import __version__
+    from ..motor import operating_speed
+    from ..report import write_json
+    from ..spectrum import order_spectrum, plot_order_spectra
+    from ..train import train_steady_state
     names = [m.name for m in model.meshes]
     if args.mesh is not None and args.mesh not in names:
         raise ParameterError(f"--mesh {args.mesh!r} is not a mesh of model {model.name!r}; meshes: {', '.join(names)}")

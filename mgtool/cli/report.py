@@ -1,14 +1,14 @@
 """``mgtool report paper``: the whole reproduction of the seed paper in one page."""
 from __future__ import annotations
 
-from .cli import register
-from .errors import ParameterError
+from ..errors import ParameterError
+from .common import register
 
 
 def cmd_report(args):
     from pathlib import Path
 
-    from .paper_report import run
+    from ..paper_report import run
     if args.workers is not None and args.workers < 1:
         raise ParameterError(f"--workers {args.workers} outside the allowed range >= 1")
     out = Path(args.out_dir)

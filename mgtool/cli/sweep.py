@@ -1,8 +1,8 @@
 """``mgtool sweep``: parameter studies over grids or samples (docs/sweep.md)."""
 from __future__ import annotations
 
-from .cli import int_at_least, nonnegative_float, positive_float, register, solver_options
-from .errors import ParameterError
+from ..errors import ParameterError
+from .common import int_at_least, nonnegative_float, positive_float, register, solver_options
 
 SUMMARY_UNITS = {
     "points_done": "count (points with a record, ok or failed)",
@@ -14,10 +14,10 @@ SUMMARY_UNITS = {
 
 
 def cmd_sweep(args):
-    from .loading import load_model
-    from .params import parse_assignments
-    from .report import write_json
-    from .sweep import Study, parse_axis, parse_range, plot_quantity, plot_regime_map, read_points, \
+    from ..loading import load_model
+    from ..params import parse_assignments
+    from ..report import write_json
+    from ..sweep import Study, parse_axis, parse_range, plot_quantity, plot_regime_map, read_points, \
         run_sweep, sample_points
     model = load_model(args.model)
     base = {}
@@ -58,8 +58,8 @@ def cmd_sweep(args):
             raise ParameterError("--plot draws one axis (quantity) or two axes (regime map) of a --grid; "
                                  f"this study has {len(axes) or 'no'} grid axes")
         if len(axes) == 1:
-            from .margins import TSPDR
-            from .sweep import _var_table
+            from ..margins import TSPDR
+            from ..sweep.store import _var_table
             known = _var_table(study, tuple(TSPDR().points))
             if args.plot_var not in known:
                 raise ParameterError(f"--plot-var {args.plot_var!r} is not computed by --compute "
@@ -78,8 +78,8 @@ def cmd_sweep(args):
             plot_quantity(ds, args.plot_var, dims[0], args.plot)
         print(f"plot written to {args.plot}")
     if args.json:
-        from . import __version__
-        from .sweep import parts_dir
+        from .. import __version__
+        from ..sweep import parts_dir
         write_json({"mgtool_version": __version__, "units": SUMMARY_UNITS, "out": args.out,
                     "parts": str(parts_dir(args.out)), "points_done": done, "points_failed": failed,
                     "points_total": total, "complete": done == total, "model": model.name,

@@ -9,7 +9,7 @@ converge (the message says what was tried), 2 for bad input.
 """
 from __future__ import annotations
 
-from .cli import _common, _setup, int_at_least, positive_float, register  # noqa: F401  (_common: the shared options)
+from .common import _common, _setup, int_at_least, positive_float, register  # noqa: F401  (_common: the shared options)
 
 PERIODIC_UNITS = {
     "period": "s (time between sections, k mesh cycles)",
@@ -27,7 +27,7 @@ PERIODIC_UNITS = {
 def periodic_document(orb) -> dict:
     """The document ``mgtool periodic --json`` writes (before strict JSON)
     for the :class:`~mgtool.periodic.PeriodicOrbit` ``orb``."""
-    from . import __version__
+    from .. import __version__
     p = orb.params
     data = {"mgtool_version": __version__, "units": PERIODIC_UNITS, "params": dict(p),
             "param_units": {k: p.specs[k].unit for k in p}}
@@ -37,10 +37,10 @@ def periodic_document(orb) -> dict:
 
 
 def cmd_periodic(args):
-    from .periodic import PeriodicSolver
-    from .report import write_json
+    from ..periodic import PeriodicSolver
+    from ..report import write_json
     model, p, opts = _setup(args)
-    from .progress import activity
+    from ..progress import activity
     ps = PeriodicSolver(model, opts)
     with activity("periodic: shooting", enabled=not args.no_progress):
         orb = ps.shoot(p, k=args.k, transient_cycles=args.transient, tol=args.tol,

@@ -1,0 +1,222 @@
+"""What every sub-command shares: option types, the common options, the
+parameter set of a command (:func:`_setup`), the checks of output paths,
+the exit codes and the registry of sub-commands.
+
+The command modules (``simulate``, ``modal``, ``tspdr``, ...) import this
+module only; :mod:`mgtool.cli.main` imports them and runs the command.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import re
+import tempfile
+from pathlib import Path
+
+from ..errors import ModelError, OperatingPointError, ParameterError, SearchError
+from ..params import parse_assignments
+
+BAD_INPUT = (ParameterError, ModelError, OperatingPointError, SearchError, ValueError)
+EXIT_INTERRUPTED = 130  # 128 + SIGINT, as a shell reports Ctrl-C
+
+#: names in solver messages -> the command-line option that sets them
+CLI_HINTS = {
+    "rtol/atol": "--rtol / --atol",
+    "angle_scale/rate_scale": "--solver angle_scale=VALUE / --solver rate_scale=VALUE",
+    "max_events_per_period": "--solver max_events_per_period=N",
+    "max_periods": "--max-periods N",
+}
+
+
+# ------------------------------------------------------------------ option types
+def _number(text, what="a number"):
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number; give {what}") from None
+
+
+def positive_float(text):
+    """A finite number > 0 (argparse type)."""
+    v = _number(text, "a finite number > 0")
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"{text} is not allowed; give a finite number > 0")
+    return v
+
+
+def nonnegative_float(text):
+    """A finite number >= 0 (argparse type)."""
+    v = _number(text, "a finite number >= 0")
+    if not (math.isfinite(v) and v >= 0):
+        raise argparse.ArgumentTypeError(f"{text} is not allowed; give a finite number >= 0")
+    return v
+
+
+def unit_interval(text):
+    """A number in [0, 1] (argparse type)."""
+    v = _number(text, "a number in [0, 1]")
+    if not 0.0 <= v <= 1.0:
+        raise argparse.ArgumentTypeError(f"{text} is outside the allowed range [0, 1]")
+    return v
+
+
+def int_at_least(lo: int):
+    """argparse type: a whole number >= ``lo``."""
+    def parse(text):
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a whole number; give an integer >= {lo}") \
+                from None
+        if v < lo:
+            raise argparse.ArgumentTypeError(f"{v} is not allowed; give a whole number >= {lo}")
+        return v
+    parse.__name__ = f"int>={lo}"
+    return parse
+
+
+_NEGATIVE_VALUE = re.compile(r"^-(\d|\.\d|inf|nan)", re.IGNORECASE)
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with one-line errors: ``mgtool: error: <what> (mgtool CMD --help)``,
+    and values such as ``-1e-3``, ``-1e-3:3e-2`` or ``-inf`` taken as values,
+    not options (argparse's own rule knows only ``-1`` and ``-1.5``)."""
+
+    def __init__(self, *args, **kw):
+        super().__init__(*args, **kw)
+        self._negative_number_matcher = _NEGATIVE_VALUE  # no mgtool option starts with a digit
+
+    def error(self, message):
+        self.exit(2, f"mgtool: error: {message} (see {self.prog} --help)\n")
+
+
+def _common(sp):
+    sp.add_argument("--model", default="paper_4dof",
+                    help="model name in mgtool.models or path to a .py file (default paper_4dof)")
+    sp.add_argument("--params", metavar="FILE.toml", help="parameter file ([params] table, SI units)")
+    sp.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                    help="override a parameter (SI units); repeatable")
+    sp.add_argument("--json", metavar="PATH",
+                    help="write results as strict JSON ('-': to stdout, human lines then go to stderr)")
+    sp.add_argument("--rtol", type=positive_float, default=1e-10, help="integrator relative tolerance")
+    sp.add_argument("--atol", type=positive_float, default=1e-10,
+                    help="integrator absolute tolerance (scaled states)")
+    sp.add_argument("--method", choices=("cvodes", "idas"), default="cvodes", help="SUNDIALS integrator")
+    sp.add_argument("--solver", action="append", default=[], metavar="NAME=VALUE",
+                    help="further solver option (mgtool.simulate.SolverOptions: angle_scale, rate_scale, "
+                         "max_events_per_period, ...); repeatable")
+    sp.add_argument("--quiet", action="store_true", help="no human-readable lines (errors still on stderr)")
+    sp.add_argument("--no-progress", action="store_true",
+                    help="no progress bar on stderr (there is none when stderr is not a terminal)")
+
+
+def parse_pair(text: str, option: str = "--range", increasing: bool = True) -> tuple[float, float]:
+    """``LO:HI`` of a command-line option as two finite floats (SI)."""
+    try:
+        lo, hi = (float(v) for v in text.split(":"))
+    except ValueError:
+        raise ParameterError(f"{option} expects LO:HI (two numbers, SI), got {text!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise ParameterError(f"{option} {text}: both ends must be finite numbers")
+    if increasing and not lo < hi:
+        raise ParameterError(f"{option} {text}: the range is empty; give LO < HI")
+    if not increasing and lo == hi:
+        raise ParameterError(f"{option} {text}: the range is empty; give START != STOP")
+    return lo, hi
+
+
+def solver_options(args):
+    """The :class:`~mgtool.simulate.SolverOptions` of the common options."""
+    import dataclasses
+    from ..simulate import SolverOptions
+    fields = {f.name: f for f in dataclasses.fields(SolverOptions)}
+    extra = {}
+    for item in getattr(args, "solver", []) or []:
+        name, sep, value = item.partition("=")
+        name = name.strip()
+        if not sep or name not in fields or name in ("method", "rtol", "atol"):
+            allowed = ", ".join(n for n in fields if n not in ("method", "rtol", "atol"))
+            raise ParameterError(f"--solver {item!r}: expects NAME=VALUE with NAME one of {allowed} "
+                                 f"(method, rtol, atol have their own options)")
+        kind = type(fields[name].default)
+        try:
+            v = kind(value)
+        except ValueError:
+            raise ParameterError(f"--solver {name}={value!r}: expects a {kind.__name__}") from None
+        if kind is float and not math.isfinite(v):
+            raise ParameterError(f"--solver {name}={value}: must be finite")
+        if kind is int and v < 1:
+            raise ParameterError(f"--solver {name}={value}: must be >= 1")
+        extra[name] = v
+    try:
+        return SolverOptions(method=args.method, rtol=args.rtol, atol=args.atol, **extra)
+    except ValueError as e:
+        raise ParameterError(f"--solver: {e}") from None
+
+
+OUTPUT_OPTIONS = ("json", "plot", "save_params", "out")
+
+
+def check_output_path(path: str, option: str) -> None:
+    """Fail now, before any work, if ``path`` cannot be written."""
+    if option == "--json" and path == "-":
+        return
+    p = Path(path)
+    if p.is_dir():
+        raise ParameterError(f"{option} {path}: is a directory; give a file name")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.exists():
+        raise ParameterError(f"{option} {path}: the directory {parent} does not exist")
+    if not parent.is_dir():
+        raise ParameterError(f"{option} {path}: {parent} is not a directory")
+    try:  # a real probe: os.access says yes to root everywhere
+        with tempfile.NamedTemporaryFile(dir=parent, prefix=".mgtool-probe-"):
+            pass
+    except OSError as e:
+        raise ParameterError(f"{option} {path}: the directory {parent} is not writable "
+                             f"({e.strerror})") from None
+    if p.exists():
+        try:
+            with open(p, "ab"):
+                pass
+        except OSError as e:
+            raise ParameterError(f"{option} {path}: the file exists and cannot be written ({e.strerror})") \
+                from None
+
+
+def _check_outputs(args):
+    for name in OUTPUT_OPTIONS:
+        v = getattr(args, name, None)
+        if v:
+            check_output_path(v, "--" + name.replace("_", "-"))
+
+
+def _setup(args):
+    from ..loading import load_model
+    model = load_model(args.model)
+    p = model.default_params()
+    if args.params:
+        p = p.load(args.params)
+    if args.set:
+        from ..contract import warn_unused
+        assigned = parse_assignments(args.set, model.parameters)  # SI floats, names checked
+        warn_unused(model, assigned, "--set")
+        p = p.replace(**assigned)
+    return model, p, solver_options(args)
+
+
+_EXTRA_COMMANDS = []
+
+
+def register(fn):
+    """Decorator for the function ``add(sub, common)`` of a command module:
+    it adds the module's sub-commands to the parser (in import order)."""
+    _EXTRA_COMMANDS.append(fn)
+    return fn
+
+
+def _hint_suffix(message: str) -> str:
+    """The command-line options for the settings a solver message names."""
+    opts = [cli for name, cli in CLI_HINTS.items() if name in message]
+    return f" (on the command line: {'; '.join(opts)})" if opts else ""

@@ -1,0 +1,51 @@
+"""``mgtool simulate``: the steady state, its event log, the force
+statistics of every mesh and the reduced phase orbit."""
+from __future__ import annotations
+
+import sys
+
+from .common import _hint_suffix, _setup, int_at_least, register
+
+
+def cmd_simulate(args):
+    from ..progress import activity
+    from ..report import plot_steady, steady_dict, write_json
+    from ..simulate import steady_state
+    model, p, opts = _setup(args)
+    with activity("simulate: steady state", enabled=not args.no_progress):
+        ss = steady_state(model, p, opts, analyse_periods=args.cycles, max_periods=args.max_periods)
+    data = steady_dict(model, ss)
+    st = data["steady_state"]
+    op = data["operating_point"]
+    print(f"model {model.name}: omega_m = {op['omega_m']:.6f} rad/s, f_mesh = {op['f_mesh']:.4f} Hz"
+          + (f", slip = {op['slip']:.6f}" if op.get("slip") is not None else ""))
+    print(f"steady state: {ss.solution.message}")
+    mf = st["mesh_force"]
+    print(f"mesh force [N]: min {mf['min']:.6g}  max {mf['max']:.6g}  mean {mf['mean']:.6g}  "
+          f"rms {mf['rms']:.6g}; separation: {'yes' if st['separation'] else 'no'}")
+    print(f"events in the analysed cycle(s): {len(data['events'])}; wall time "
+          f"{data['solver']['wall_time']:.3f} s, {data['solver']['steps']} CVODES steps")
+    if args.json:
+        write_json(data, args.json)
+    if args.plot:
+        plot_steady(model, ss, args.plot)
+        print(f"plot written to {args.plot}")
+    if args.save_params:
+        p.save(args.save_params)
+    if not ss.periodic:
+        print(f"mgtool: failed: {ss.solution.message}{_hint_suffix(ss.solution.message)}", file=sys.stderr)
+        return 1
+    return 0
+
+
+@register
+def add(sub, common):
+    sp = sub.add_parser("simulate", help="steady-state motion with every mode change located")
+    common(sp)
+    sp.add_argument("--plot", metavar="PATH.png", help="phase orbit of the reduced twist and mesh force")
+    sp.add_argument("--cycles", type=int_at_least(1), default=3,
+                    help="mesh cycles analysed after the run-in (default 3)")
+    sp.add_argument("--max-periods", type=int_at_least(1), default=3000,
+                    help="mesh cycles of run-in at most before giving up (default 3000)")
+    sp.add_argument("--save-params", metavar="FILE.toml", help="write the parameter set used")
+    sp.set_defaults(func=cmd_simulate)

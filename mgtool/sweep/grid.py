@@ -1,0 +1,252 @@
+"""The definition of a study: grid axes, point lists and Monte-Carlo
+samples (all SI), the quantities to compute, and the :class:`Study` that
+holds them with its fingerprint; :func:`validate` checks a study against its
+model before any work starts."""
+from __future__ import annotations
+
+import csv
+import hashlib
+import importlib
+import importlib.util
+import json
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ParameterError
+from ..simulate import SolverOptions
+
+#: the quantities a study can compute (``--compute``)
+COMPUTE = ("steady", "margins", "spectrum", "floquet")
+
+
+# ------------------------------------------------------------------ axes and points
+@dataclass(frozen=True)
+class Axis:
+    """One grid axis: a parameter and its values (SI)."""
+    name: str
+    values: tuple
+    spec: str = ""
+
+
+def _floats(text: str, what: str) -> list[float]:
+    out = []
+    for tok in text.split(","):
+        tok = tok.strip()
+        if not tok:
+            raise ParameterError(f"{what}: empty value in {text!r}")
+        try:
+            out.append(float(tok))
+        except ValueError:
+            raise ParameterError(f"{what}: {tok!r} is not a number") from None
+    return out
+
+
+def parse_axis(text: str) -> Axis:
+    """An axis from ``NAME=SPEC``.
+
+    ``SPEC`` is a list ``v1,v2,...``, ``lin:A:B:N`` (``N`` equally spaced
+    values from ``A`` to ``B``) or ``geom:A:B:N`` (geometric, ``A, B > 0``).
+    Values are SI; they must be distinct.  Raises :class:`ParameterError`.
+    """
+    name, sep, spec = text.partition("=")
+    name, spec = name.strip(), spec.strip()
+    if not sep or not name:
+        raise ParameterError(f"--grid expects NAME=SPEC (SPEC: v1,v2,... | lin:A:B:N | geom:A:B:N), got {text!r}")
+    if not spec:
+        raise ParameterError(f"--grid {text!r}: the axis of {name!r} is empty")
+    kind = spec.split(":", 1)[0]
+    if kind in ("lin", "geom"):
+        parts = spec.split(":")
+        if len(parts) != 4:
+            raise ParameterError(f"--grid {text!r}: {kind} expects {kind}:A:B:N")
+        a, b = _floats(parts[1], f"--grid {name}")[0], _floats(parts[2], f"--grid {name}")[0]
+        try:
+            n = int(parts[3])
+        except ValueError:
+            raise ParameterError(f"--grid {text!r}: N = {parts[3]!r} is not a whole number") from None
+        if n < 1 or (n == 1 and a != b) or (n > 1 and a == b):
+            raise ParameterError(f"--grid {text!r}: need N >= 2 points and A != B (or N = 1 and A = B)")
+        if kind == "geom" and not (a > 0 and b > 0):
+            raise ParameterError(f"--grid {text!r}: a geometric range needs A > 0 and B > 0")
+        vals = np.geomspace(a, b, n) if kind == "geom" else np.linspace(a, b, n)
+        if n > 1:  # exact end points (geomspace is off in the last digit)
+            vals[0], vals[-1] = a, b
+        values = [float(v) for v in vals]
+    else:
+        values = _floats(spec, f"--grid {name}")
+    if not all(math.isfinite(v) for v in values):
+        raise ParameterError(f"--grid {text!r}: values must be finite")
+    if len(set(values)) != len(values):
+        raise ParameterError(f"--grid {text!r}: repeated values on the axis of {name!r}")
+    return Axis(name, tuple(values), text)
+
+
+def read_points(path: str | Path) -> tuple[tuple[str, ...], list[tuple[float, ...]]]:
+    """Points from a CSV file: a header of parameter names, one point per row (SI)."""
+    path = Path(path)
+    try:
+        rows = list(csv.reader(path.read_text().splitlines()))
+    except FileNotFoundError:
+        raise ParameterError(f"points file {path} does not exist") from None
+    rows = [r for r in rows if r and not r[0].lstrip().startswith("#")]
+    if len(rows) < 2:
+        raise ParameterError(f"points file {path}: needs a header of parameter names and at least one row")
+    names = tuple(h.strip() for h in rows[0])
+    if len(set(names)) != len(names) or not all(names):
+        raise ParameterError(f"points file {path}: header {rows[0]} has empty or repeated names")
+    pts = []
+    for i, r in enumerate(rows[1:], 2):
+        if len(r) != len(names):
+            raise ParameterError(f"points file {path}, line {i}: {len(r)} values for {len(names)} columns")
+        pts.append(tuple(_floats(",".join(r), f"points file {path}, line {i}")))
+    return names, pts
+
+
+def sample_points(ranges: dict, n: int, method: str = "lhs", seed: int = 0):
+    """Monte-Carlo points: ``ranges`` maps a name to ``(lo, hi, log)``.
+
+    ``method`` ``"lhs"`` (Latin hypercube, :class:`scipy.stats.qmc.
+    LatinHypercube`) or ``"random"`` (independent uniform draws); ``log``
+    draws uniformly in ``ln`` of the value.  Reproducible from ``seed``.
+    """
+    if method not in ("lhs", "random"):
+        raise ParameterError(f"sampling method {method!r} unknown; use lhs or random")
+    if not ranges:
+        raise ParameterError("sampling needs at least one --vary NAME=LO:HI range")
+    if int(n) != n or n < 1:
+        raise ParameterError(f"sample size {n} must be a whole number >= 1")
+    d = len(ranges)
+    if method == "lhs":
+        from scipy.stats import qmc
+        u = qmc.LatinHypercube(d=d, seed=np.random.default_rng(seed)).random(int(n))
+    else:
+        u = np.random.default_rng(seed).random((int(n), d))
+    cols = []
+    for j, (name, (lo, hi, log)) in enumerate(ranges.items()):
+        if log:
+            cols.append(np.exp(np.log(lo) + u[:, j] * (np.log(hi) - np.log(lo))))
+        else:
+            cols.append(lo + u[:, j] * (hi - lo))
+    names = tuple(ranges)
+    return names, [tuple(float(c[i]) for c in cols) for i in range(int(n))]
+
+
+def parse_range(text: str) -> tuple[str, tuple[float, float, bool]]:
+    """``NAME=LO:HI`` or ``NAME=geom:LO:HI`` (log-uniform) for sampling."""
+    name, sep, spec = text.partition("=")
+    name = name.strip()
+    if not sep or not name:
+        raise ParameterError(f"--vary expects NAME=LO:HI or NAME=geom:LO:HI, got {text!r}")
+    parts = spec.split(":")
+    log = parts[0] == "geom"
+    if log:
+        parts = parts[1:]
+    if len(parts) != 2:
+        raise ParameterError(f"--vary {text!r}: expects LO:HI")
+    lo, hi = (_floats(x, f"--vary {name}")[0] for x in parts)
+    if not lo < hi:
+        raise ParameterError(f"--vary {text!r}: the range is empty; give LO < HI")
+    if log and lo <= 0:
+        raise ParameterError(f"--vary {text!r}: a log-uniform range needs LO > 0")
+    return name, (lo, hi, log)
+
+
+# ------------------------------------------------------------------ the study
+@dataclass(frozen=True)
+class Study:
+    """Everything that defines a study (and its fingerprint).
+
+    Either ``axes`` (a Cartesian grid, dimensions in that order) or
+    ``names`` + ``points`` (a list of points, dimension ``point``).
+    ``base``: parameter overrides applied before the point's values (SI).
+    """
+    model: str = "paper_4dof"
+    base: dict = field(default_factory=dict)
+    axes: tuple = ()
+    names: tuple = ()
+    points: tuple = ()
+    compute: tuple = ("steady",)
+    options: SolverOptions = SolverOptions()
+    tol: float = 1e-7
+    sampling: dict = field(default_factory=dict)
+
+    @property
+    def is_grid(self) -> bool:
+        return bool(self.axes)
+
+    @property
+    def varied(self) -> tuple:
+        return tuple(a.name for a in self.axes) if self.is_grid else tuple(self.names)
+
+    @property
+    def shape(self) -> tuple:
+        return tuple(len(a.values) for a in self.axes) if self.is_grid else (len(self.points),)
+
+    def point_values(self) -> list[tuple]:
+        """All points in C order of the grid (or the list order)."""
+        if not self.is_grid:
+            return [tuple(p) for p in self.points]
+        mesh = np.meshgrid(*[np.array(a.values) for a in self.axes], indexing="ij")
+        flat = [m.ravel() for m in mesh]
+        return [tuple(float(f[i]) for f in flat) for i in range(flat[0].size)]
+
+    def fingerprint(self) -> str:
+        d = {"model": self.model, "base": sorted(self.base.items()), "varied": self.varied,
+             "points": self.point_values(), "compute": sorted(self.compute),
+             "options": asdict(self.options), "tol": self.tol}
+        return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def validate(study: Study):
+    """Check a study before any work; returns ``(model, base ParameterSet)``.
+
+    Raises :class:`ParameterError` for an unknown model parameter or
+    quantity, an empty grid, a value outside a parameter's range, a
+    repeated axis, or ``floquet`` without :mod:`mgtool.periodic`.
+    """
+    from ..loading import load_model
+    model = load_model(study.model)
+    p0 = model.default_params().replace(**study.base)
+    bad = [c for c in study.compute if c not in COMPUTE]
+    if bad or not study.compute:
+        raise ParameterError(f"--compute {','.join(study.compute) or '(empty)'}: unknown quantity "
+                             f"{', '.join(bad) or '(none given)'}; choose from {', '.join(COMPUTE)}")
+    if "floquet" in study.compute:
+        _floquet_function()
+    if study.is_grid == bool(study.names or study.points):
+        raise ParameterError("give either grid axes (--grid) or a list of points (--points / --sample), "
+                             "not both and not neither")
+    varied = study.varied
+    if len(set(varied)) != len(varied):
+        raise ParameterError(f"parameter(s) varied twice: {sorted({v for v in varied if varied.count(v) > 1})}")
+    for name in varied:
+        if name not in p0:
+            raise ParameterError(f"unknown parameter {name!r} of model {model.name}; "
+                                 f"parameters: {', '.join(p0)}")
+    if study.is_grid:
+        for a in study.axes:
+            if not a.values:
+                raise ParameterError(f"the axis of {a.name!r} is empty")
+            for v in a.values:
+                p0.specs[a.name].check(v)
+    else:
+        if not study.points:
+            raise ParameterError("the list of points is empty")
+        for pt in study.points:
+            p0.replace(**dict(zip(study.names, pt)))
+    return model, p0
+
+
+def _floquet_function():
+    """The Floquet machinery of :mod:`mgtool.periodic` (issue 5), if present."""
+    if importlib.util.find_spec("mgtool.periodic") is None:
+        raise ParameterError("--compute floquet needs mgtool.periodic (Floquet multipliers, issue 5), "
+                             "which this mgtool does not have; drop floquet from --compute")
+    mod = importlib.import_module("mgtool.periodic")
+    if not hasattr(mod, "PeriodicSolver"):
+        raise ParameterError("--compute floquet: mgtool.periodic has no PeriodicSolver(model, options) "
+                             "with shoot(p, k=, start=) -> orbit.floquet; drop floquet from --compute")
+    return mod.PeriodicSolver

@@ -1,0 +1,198 @@
+"""One point of a study, on the worker side: the per-worker model and
+:class:`~mgtool.margins.MarginAnalysis` cache, :func:`compute_point`,
+the warm-started runs of neighbouring grid points (:func:`compute_run`,
+:func:`warm_runs`)."""
+from __future__ import annotations
+
+import math
+import os
+import threading
+import time
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from ..errors import MgtoolError
+from ..simulate import SolverOptions
+from .grid import Study, _floquet_function
+from .store import _write_record
+
+
+# ------------------------------------------------------------------ one point (worker side)
+_CACHE: dict = {}
+_LOCK = threading.Lock()
+
+
+def _analysis(model_spec: str, options: SolverOptions):
+    """The model and its MarginAnalysis, built once per worker (thread)."""
+    key = (model_spec, options, threading.get_ident())
+    with _LOCK:
+        hit = _CACHE.get(key)
+    if hit is None:
+        from ..loading import load_model
+        from ..margins import MarginAnalysis
+        model = load_model(model_spec)
+        hit = (model, MarginAnalysis(model, options))
+        with _LOCK:
+            _CACHE[key] = hit
+            _CACHE["builds"] = _CACHE.get("builds", 0) + 1
+    return hit
+
+
+def _periodic_solver(model_spec: str, options: SolverOptions):
+    """A PeriodicSolver (mgtool.periodic), built once per worker (thread)."""
+    key = ("floquet", model_spec, options, threading.get_ident())
+    with _LOCK:
+        hit = _CACHE.get(key)
+    if hit is None:
+        model, _ = _analysis(model_spec, options)
+        hit = _floquet_function()(model, options)
+        with _LOCK:
+            _CACHE[key] = hit
+    return hit
+
+
+def _trace(index: int):
+    path = os.environ.get("MGTOOL_SWEEP_TRACE")
+    if path:  # one short O_APPEND write per point: a line is never torn
+        fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        try:
+            os.write(fd, f"{index} {os.getpid()}\n".encode())
+        finally:
+            os.close(fd)
+
+
+def compute_point(model_spec: str, options: SolverOptions, tol: float, base: dict, names: Sequence[str],
+                  values: Sequence[float], compute: Sequence[str], index: int = -1,
+                  warm: dict | None = None) -> dict:
+    """Evaluate one point; never raises for a computation that fails.
+
+    Returns a record ``{"index", "status", "error", "wall_time", "values":
+    {quantity: float}, "strings": {quantity: str}, "warm": ...}`` (SI units,
+    see the ``*_VARS`` tables).  ``warm`` (a neighbour's record's ``"warm"``:
+    its section state and Newton Jacobian) starts the steady state from the
+    neighbour's orbit; the record's own ``"warm"`` is that of this point.
+    With the environment variable
+    ``MGTOOL_SWEEP_TRACE`` set to a file, a line ``index pid`` is appended
+    when the computation starts (the tests count recomputations with it).
+    """
+    t0 = time.perf_counter()
+    _trace(index)
+    vals, strs = {}, {}
+    try:
+        model, an = _analysis(model_spec, options)
+        p = model.default_params().replace(**dict(base)).replace(**dict(zip(names, values)))
+        ss = an.steady(p, tol=tol, start=_warm_state(warm))
+        warm = _warm_record(ss)
+        if "steady" in compute:
+            s = ss.summary(model.meshes[0].name)
+            vals.update(mesh_force_min=s["min"], mesh_force_max=s["max"], mesh_force_mean=s["mean"],
+                        mesh_force_rms=s["rms"], separation=float(s["separation"]),
+                        periodic=float(ss.periodic), period=float(ss.period),
+                        period_multiple=float(ss.k_periodic), section_mismatch=float(ss.mismatch))
+        if "margins" in compute:
+            vals.update(_margins(an, p, ss, strs))
+        if "spectrum" in compute:
+            from ..spectrum import classify, mesh_force_spectrum
+            c = classify(mesh_force_spectrum(model, ss))
+            vals.update(dominant_harmonic=float(c["dominant"]) if c["dominant"] is not None else math.nan,
+                        dominant_share=c["dominant_share"], band_share=c["band_share"],
+                        subharmonic_share=c["subharmonic_share"])
+            strs["spectrum_kind"] = c["kind"]
+        if "floquet" in compute:
+            # shooting from the steady orbit's section state, period as found
+            orb = _periodic_solver(model_spec, options).shoot(p, k=ss.k_periodic, start=ss.section_state())
+            vals.update(floquet_max_modulus=float(orb.floquet.max_modulus),
+                        floquet_stable=float(bool(orb.floquet.stable)))
+        status, err = "ok", ""
+    except Exception as e:  # noqa: BLE001 - any failure is recorded, the study goes on
+        status, err, warm = "failed", f"{type(e).__name__}: {e}", None
+    return {"index": int(index), "status": status, "error": err, "values": vals, "strings": strs,
+            "wall_time": time.perf_counter() - t0, "warm": warm}
+
+
+#: points of a grid line computed in a row by one task, each warm-started
+#: from the one before it (its section state and Newton Jacobian)
+WARM_RUN = 8
+
+
+def _warm_record(ss) -> dict | None:
+    """The warm start a steady state offers its neighbour, as plain JSON
+    (floats round-trip exactly), or None when not finite."""
+    s = ss.section_state()
+    rec = {"twist": s.twist.tolist(), "speed": s.speed.tolist(),
+           "jacobian": None if s.jacobian is None else np.asarray(s.jacobian).tolist()}
+    vals = np.r_[s.twist, s.speed, np.ravel(s.jacobian) if s.jacobian is not None else []]
+    return rec if np.all(np.isfinite(vals)) else None
+
+
+def _warm_state(warm: dict | None):
+    if not warm:
+        return None
+    from ..steady import SectionState
+    J = None if warm.get("jacobian") is None else np.array(warm["jacobian"], float)
+    return SectionState(np.array(warm["twist"], float), np.array(warm["speed"], float), J)
+
+
+def compute_run(model_spec: str, options: SolverOptions, tol: float, base: dict, names: Sequence[str],
+                values: Sequence[Sequence[float]], compute: Sequence[str], indices: Sequence[int],
+                warm: dict | None = None, parts: str | None = None) -> list[dict]:
+    """Consecutive points of a grid line, each warm-started from the record
+    of the one before (the first from ``warm``, a done predecessor's, or
+    cold).  Which points form a run depends on the study alone
+    (:func:`warm_runs`), so the values do not depend on the execution order,
+    the executor or an interruption: a resumed run starts from the stored
+    ``warm`` of its predecessor, exactly as the uninterrupted run did.
+    With ``parts`` (the study's parts directory, local workers) each record is
+    written there as soon as it is computed, so a killed run loses at most
+    the point in progress."""
+    out = []
+    for i, v in zip(indices, values):
+        rec = compute_point(model_spec, options, tol, base, names, v, compute, i, warm)
+        rec["point"] = dict(zip(names, v))
+        if parts is not None:
+            _write_record(Path(parts), rec)
+        warm = rec["warm"]
+        out.append(rec)
+    return out
+
+
+def warm_runs(study: "Study", todo: Sequence[int], records: dict) -> list[tuple[list[int], dict | None]]:
+    """The tasks of a study: runs of consecutive missing points within one
+    block of ``WARM_RUN`` points of a grid line (the last axis), each with the
+    warm start of its done predecessor in the block, if any.  A list of points
+    (not a grid) has no neighbours: one point per task, cold."""
+    if not study.is_grid:
+        return [([i], None) for i in todo]
+    L = study.shape[-1]
+
+    def block(i):
+        return i // L, (i % L) // WARM_RUN
+
+    tasks = []
+    for i in sorted(todo):
+        if tasks and tasks[-1][0][-1] == i - 1 and block(i - 1) == block(i):
+            tasks[-1][0].append(i)
+            continue
+        prev = records.get(i - 1) if i > 0 and block(i - 1) == block(i) else None
+        tasks.append(([i], prev.get("warm") if prev else None))
+    return tasks
+
+
+def _margins(an, p, ss, strs) -> dict:
+    """Margins and intersection counts from an existing steady state."""
+    from ..tspdr import evaluate
+    ev = evaluate(an, p, ss=ss)
+    if ev.error:
+        raise MgtoolError(ev.error)
+    out = {}
+    for k in an.config.points:
+        out[f"eta_{k}"] = float(ev.eta[k])
+        out[f"eta9_{k}"] = float(ev.signed.get(k, math.nan))
+        out[f"lead_{k}"] = float(ev.lead.get(k, math.nan))
+        out[f"uses_eta_R_{k}"] = float(ev.uses_eta_R[k])
+    r, l = ev.intersections
+    out.update(intersections_right=float(r), intersections_left=float(l))
+    strs["motion_mode"] = f"R{r}L{l}"
+    return out
