@@ -45,7 +45,7 @@ def __getattr__(name):
 #: module paths of earlier versions -> where the module lives now; ``import
 #: mgtool.cli_modal`` gives the very module object ``mgtool.cli.modal``
 MOVED_MODULES = {
-    "cli_extra": "cli.main", "cli_modal": "cli.modal", "cli_tspdr": "cli.tspdr", "cli_sweep": "cli.sweep",
+    "cli_extra": "cli.app", "cli_modal": "cli.modal", "cli_tspdr": "cli.tspdr", "cli_sweep": "cli.sweep",
     "cli_periodic": "cli.periodic", "cli_continue": "cli.continue_", "cli_report": "cli.report",
 }
 

@@ -754,9 +754,20 @@ class HybridModel:
         self.check_params(p)
         return p
 
-    def params(self, **values) -> ParameterSet:
-        """A parameter set from the defaults and ``values``, checked with :meth:`check_params`."""
-        p = ParameterSet(self.parameters, values)
+    def params(self, values=None, /, **changes) -> ParameterSet:
+        """A parameter set from the defaults, ``values`` and ``changes`` on top.
+
+        ``values`` is a mapping name -> value (SI numbers or quantity
+        strings) or a :class:`ParameterSet` of this model, checked as by
+        :func:`mgtool.params.as_params` (unknown names, ranges, constraints,
+        a set made for another model; a name no equation uses warns);
+        ``changes`` are keyword values.  Checked with :meth:`check_params`.
+        """
+        if values is None:
+            p = ParameterSet(self.parameters, changes)
+        else:
+            from .params import as_params
+            p = as_params(self, values, **changes)
         self.check_params(p)
         return p
 

@@ -106,7 +106,11 @@ def parse_quantity(text: str, unit: str, name: str = "value") -> float:
     -----
     pint (like SI) treats the radian as dimensionless, so ``"10 Hz"`` would
     convert to 10 rad/s, not 2 pi 10 rad/s.  For a unit containing ``rad``
-    a frequency in Hz is therefore refused: give ``rad/s`` or ``rpm``.
+    a frequency in Hz is therefore refused: give ``rad/s`` or ``rpm``.  An
+    angle unit (``deg``, ``rpm``, ``turn``) for a unit without the radian
+    (``"5 deg"`` for a contact ratio of unit ``1``, ``"60 rpm"`` for a
+    ``1/s``) is refused too; a value without an angle is taken as SI
+    (``"3 N*m"`` for ``N m/rad``).
 
     Examples
     --------
@@ -125,11 +129,24 @@ def parse_quantity(text: str, unit: str, name: str = "value") -> float:
     if "rad" in unit and "hertz" in str(q.units):
         raise ParameterError(f"parameter {name!r}: {text!r} is in Hz, ambiguous for a unit in "
                              f"radians ({unit}): give rad/s or rpm")
+    angle, target_angle = _radian_power(ureg, q.units), _radian_power(ureg, target.units)
+    if angle and angle != target_angle:  # e.g. "5 deg" for a contact ratio, "60 rpm" for a 1/s
+        raise ParameterError(f"parameter {name!r}: {text!r} is in an angle unit (radian power {angle:g}) "
+                             f"but the parameter's SI unit {unit} is not (radian power {target_angle:g}); "
+                             f"pint would take 1 rad as 1, so give "
+                             f"{'a plain number' if unit == '1' else f'the value in {unit}'}")
     if q.dimensionality != target.dimensionality:
         given = "no unit" if q.dimensionless else f"unit {q.units:~} ({q.dimensionality})"
         raise ParameterError(f"parameter {name!r}: {text!r} has {given}, incompatible with the "
                              f"parameter's SI unit {unit} ({target.dimensionality})")
     return float(q.to(target.units).magnitude)
+
+
+def _radian_power(ureg, units) -> float:
+    """The power of the radian in ``units`` (1 for deg or rpm, -1 for N m/rad,
+    0 for N m): pint, like SI, counts the radian as dimensionless, so its
+    dimensionality cannot tell an angle from a pure number."""
+    return float(dict(ureg.get_root_units(units)[1]._units).get("radian", 0))
 
 
 # ----------------------------------------------------------------- one parameter

@@ -7,7 +7,7 @@ With a small drag the teeth lose contact and rattle (single- and double-
 sided impacts).
 """
 from mgtool.model import ModelBuilder, trapezoidal_stiffness
-from mgtool.params import Parameter
+from mgtool.params import Parameter, ParameterTable, less_equal
 
 NAME = "gear_rattle_1dof"
 POS = dict(lower=0.0, lower_open=True)
@@ -26,6 +26,7 @@ PARAMETERS = (
     Parameter("backlash", "m", 1e-4, lower=0.0, description="total backlash"),
     Parameter("gear_error", "m", 0.0, description="gear error"),
 )
+PARAMETERS = ParameterTable(PARAMETERS, [less_equal("k_min", "k_max")])  # Eq. (3): single <= double pair
 
 
 def build():

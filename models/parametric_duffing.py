@@ -14,7 +14,7 @@ period-2 branch that is born there (a non-degenerate period doubling, for
 continuation and branch switching).
 """
 from mgtool.model import ModelBuilder, trapezoidal_stiffness
-from mgtool.params import Parameter
+from mgtool.params import Parameter, ParameterTable, less_equal
 
 NAME = "parametric_duffing"
 POS = dict(lower=0.0, lower_open=True)
@@ -32,6 +32,7 @@ PARAMETERS = (
     Parameter("k_s", "N m/rad", 0.0, lower=0.0, description="linear shaft stiffness"),
     Parameter("k_3", "N m/rad^3", 3e14, lower=0.0, description="cubic (hardening) shaft stiffness"),
 )
+PARAMETERS = ParameterTable(PARAMETERS, [less_equal("k_min", "k_max")])  # Eq. (3): single <= double pair
 
 
 def build():

@@ -33,7 +33,7 @@ import casadi as ca
 from mgtool.errors import ModelError
 from mgtool.model import ModelBuilder, trapezoidal_stiffness
 from mgtool.motor import motor_law
-from mgtool.params import Parameter
+from mgtool.params import Parameter, ParameterTable, less_equal
 
 NAME = "two_stage_reducer"
 DRIVES = ("motor", "speed")
@@ -89,8 +89,10 @@ MOTOR = (
 )
 SPEED = (Parameter("Omega", "rad/s", 150.0, **POS, description="prescribed motor speed"),)
 
+#: Eq. (3) in each stage: single-pair stiffness <= double-pair stiffness
+CONSTRAINTS = (less_equal("k_min_1", "k_max_1"), less_equal("k_min_2", "k_max_2"))
 #: parameters of the default build (drive="motor")
-PARAMETERS = COMMON + MOTOR
+PARAMETERS = ParameterTable(COMMON + MOTOR, CONSTRAINTS)
 
 
 def base_radius(P, z, module):
@@ -112,7 +114,8 @@ def build(drive: str = "motor", marker_position: float = 0.5):
     if drive not in DRIVES:
         raise ModelError(f"{NAME}: drive = {drive!r}; use one of {', '.join(DRIVES)}")
     b = ModelBuilder(NAME if drive == "motor" else f"{NAME}_speed",
-                     COMMON + (MOTOR if drive == "motor" else SPEED), __doc__.splitlines()[0])
+                     ParameterTable(COMMON + (MOTOR if drive == "motor" else SPEED), CONSTRAINTS),
+                     __doc__.splitlines()[0])
     P = b.p
     if drive == "motor":
         b.body("motor", P["J_m"])

@@ -208,14 +208,14 @@ def test_no_import_cycle(package):
 
 def test_command_modules_import_only_common():
     graph = _internal_graph("mgtool.cli")
-    assert graph["mgtool.cli"] == {"mgtool.cli.common", "mgtool.cli.main"}
-    commands = set(graph) - {"mgtool.cli", "mgtool.cli.common", "mgtool.cli.main"}
+    assert graph["mgtool.cli"] == {"mgtool.cli.common", "mgtool.cli.app"}
+    commands = set(graph) - {"mgtool.cli", "mgtool.cli.common", "mgtool.cli.app"}
     assert {"mgtool.cli.simulate", "mgtool.cli.modal", "mgtool.cli.tspdr", "mgtool.cli.sweep",
             "mgtool.cli.periodic", "mgtool.cli.continue_", "mgtool.cli.report"} <= commands
     for c in commands:
         assert graph[c] == {"mgtool.cli.common"}, (c, graph[c])
     assert graph["mgtool.cli.common"] == set()
-    assert graph["mgtool.cli.main"] == commands | {"mgtool.cli.common"}
+    assert graph["mgtool.cli.app"] == commands | {"mgtool.cli.common"}
 
 
 # ------------------------------------------------------------------ the command line

@@ -3,7 +3,7 @@ parameter set of a command (:func:`_setup`), the checks of output paths,
 the exit codes and the registry of sub-commands.
 
 The command modules (``simulate``, ``modal``, ``tspdr``, ...) import this
-module only; :mod:`mgtool.cli.main` imports them and runs the command.
+module only; :mod:`mgtool.cli.app` imports them and runs the command.
 """
 from __future__ import annotations
 

@@ -24,9 +24,12 @@ def cmd_sweep(args):
     if args.params:
         p = model.default_params().load(args.params)
         base = {k: v for k, v in p.items() if v != p.specs[k].default}
-    if args.set:
-        base.update(parse_assignments(args.set))
-    model.default_params().replace(**base)  # unknown names / bad values: ParameterError now
+    if args.set:  # against the model's table, as every command: names, units, ranges, to SI now
+        from ..contract import warn_unused
+        assigned = parse_assignments(args.set, model.parameters)
+        warn_unused(model, assigned, "--set")
+        base.update(assigned)
+    model.default_params().replace(**base)  # the constraints (k_min <= k_max, ...): ParameterError now
     compute = tuple(c.strip() for c in args.compute.split(",") if c.strip())
     axes = tuple(parse_axis(g) for g in args.grid)
     sources = sum(bool(x) for x in (axes, args.points, args.sample))

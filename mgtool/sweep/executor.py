@@ -9,6 +9,7 @@ import signal
 import sys
 import threading
 import time
+import warnings
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
@@ -48,12 +49,18 @@ def _local_init(model_spec, options, parent_pid=None, inherited_fds=()):
     # handles it (and ends the workers), a worker must not print a traceback
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     die_with_parent(parent_pid)
+    # the parent has said which parameters no equation uses: once, not once per worker
+    from ..contract import UnusedParameterWarning
+    warnings.filterwarnings("ignore", category=UnusedParameterWarning)
     for fd in inherited_fds:  # the parent's lock on --out is the parent's alone
         try:
             os.close(fd)
         except OSError:
             pass
-    _analysis(model_spec, options)  # build once per worker, before the first point
+    try:
+        _analysis(model_spec, options)  # build once per worker, before the first point
+    except Exception:  # noqa: BLE001 - an error here would break the pool; each point records it instead
+        pass
 
 
 def _local_task(args):

@@ -14,11 +14,13 @@ outcome into one line and an exit code.
 from __future__ import annotations
 
 import contextlib
+import io
 import os
 import signal
 import sys
 import tempfile
 import threading
+import warnings
 
 from ..errors import Interrupted, MgtoolError, SolverError
 from . import simulate  # noqa: F401  (each command module registers its sub-commands)
@@ -135,6 +137,22 @@ def _streams_with_library_output_captured():
         cap.close()
 
 
+def _warning_printer(stream):
+    """A :func:`warnings.showwarning` writing ``mgtool: warning: MESSAGE
+    (Category)`` on one line to ``stream`` (the user's standard error), not
+    to the captured stream that holds the solver library's output.  The
+    previous hook still sees the warning (a recorder such as
+    ``catch_warnings(record=True)`` keeps it; the default printer writes it
+    to a buffer that is dropped)."""
+    previous = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        previous(message, category, filename, lineno, io.StringIO(), line)
+        stream.write(f"mgtool: warning: {' '.join(str(message).split())} ({category.__name__})\n")
+        stream.flush()
+    return show
+
+
 def _native_note(text: str) -> str:
     lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
     if not lines:
@@ -145,18 +163,17 @@ def _native_note(text: str) -> str:
 
 def main(argv=None) -> int:
     """Run ``mgtool ARGV...``; returns the exit code (0, 1, 2, 128 + signal)."""
-    from ..jsonio import set_json_stream
-    from ..progress import set_progress, set_progress_stream
-    ap = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)
-    try:
-        args = ap.parse_args(argv)
+    try:  # Ctrl-C before the handlers are in place: the same one line
+        from ..jsonio import set_json_stream
+        from ..progress import set_progress, set_progress_stream
+        args = build_parser().parse_args(argv)
+        signals = _Signals().install()
     except SystemExit as e:  # --help (0) or a usage error (2, one line already printed)
         return e.code if isinstance(e.code, int) else 2
     except KeyboardInterrupt:
-        print("mgtool: interrupted", file=sys.stderr)
+        print("mgtool: interrupted (Ctrl-C)", file=sys.stderr)
         return EXIT_INTERRUPTED
-    signals = _Signals().install()
     code, message, library = 0, None, ""
     user_err = sys.stderr
     try:
@@ -169,7 +186,8 @@ def main(argv=None) -> int:
             set_progress(not (getattr(args, "no_progress", False) or quiet))
             set_progress_stream(err)
             try:
-                with contextlib.redirect_stdout(human):
+                with contextlib.redirect_stdout(human), warnings.catch_warnings():
+                    warnings.showwarning = _warning_printer(err)
                     _check_outputs(args)
                     code = args.func(args)
             except Interrupted as e:
