@@ -209,7 +209,8 @@ def test_no_import_cycle(package):
 def test_command_modules_import_only_common():
     graph = _internal_graph("mgtool.cli")
     assert graph["mgtool.cli"] == {"mgtool.cli.common", "mgtool.cli.app"}
-    commands = set(graph) - {"mgtool.cli", "mgtool.cli.common", "mgtool.cli.app"}
+    assert graph["mgtool.cli.__main__"] == {"mgtool.cli.app"}
+    commands = set(graph) - {"mgtool.cli", "mgtool.cli.common", "mgtool.cli.app", "mgtool.cli.__main__"}
     assert {"mgtool.cli.simulate", "mgtool.cli.modal", "mgtool.cli.tspdr", "mgtool.cli.sweep",
             "mgtool.cli.periodic", "mgtool.cli.continue_", "mgtool.cli.report"} <= commands
     for c in commands:
@@ -238,8 +239,9 @@ def test_help_of_every_command_exits_0():
     commands = _subcommands()
     assert {"simulate", "margins", "critical", "modal", "spectrum", "periodic", "continue", "sweep",
             "report"} <= set(commands)
-    for argv in [["--help"]] + [[c, "--help"] for c in commands]:
-        r = subprocess.run([sys.executable, "-m", "mgtool", *argv], capture_output=True, text=True,
+    runs = [("mgtool", "--help"), ("mgtool.cli", "--help")] + [("mgtool", c, "--help") for c in commands]
+    for module, *argv in runs:
+        r = subprocess.run([sys.executable, "-m", module, *argv], capture_output=True, text=True,
                            timeout=60, cwd=ROOT)
         assert r.returncode == 0, (argv, r.stderr)
         assert r.stdout.startswith("usage: mgtool") and r.stderr == "", (argv, r.stderr)

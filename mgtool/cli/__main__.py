@@ -1,0 +1,4 @@
+"""``python -m mgtool.cli`` (as ``python -m mgtool``)."""
+from .app import main
+
+raise SystemExit(main())
