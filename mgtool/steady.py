@@ -222,15 +222,28 @@ class SectionMap:
         dz_sig = ca.substitute(dz, s, span * sigma) * span
         N = max(int(samples) * self.cycles, 2)
         self.grid = np.linspace(0.0, 1.0, N + 1)
-        iopts = {"abstol": options.atol, "reltol": options.rtol, "max_num_steps": 500000}
-        self._F = ca.integrator("section_map", options.method,
-                                {"x": z, "p": pp, "t": sigma, "ode": dz_sig}, 0.0, list(self.grid[1:]), iopts)
+        self._dae = {"x": z, "p": pp, "t": sigma, "ode": dz_sig}
+        self._Fs = {}
+        self._F = self._integrator(options.rtol)
         self.calls = 0
         self.steps = 0
 
-    def __call__(self, p: ParameterSet, w: float, coords: SectionCoordinates, y):
+    def _integrator(self, rtol):
+        """The map's integrator at relative tolerance ``rtol`` (and the
+        options' ``atol`` scaled alike), compiled once per tolerance.  A step
+        never spans more than one sample interval: at a loose tolerance the
+        error test could otherwise step over the mesh's kinks unseen."""
+        if rtol not in self._Fs:
+            o = self.opts
+            iopts = {"abstol": o.atol * rtol / o.rtol, "reltol": rtol, "max_num_steps": 500000,
+                     "max_step_size": 1.0 / (len(self.grid) - 1)}
+            self._Fs[rtol] = ca.integrator("section_map", o.method, self._dae, 0.0, list(self.grid[1:]), iopts)
+        return self._Fs[rtol]
+
+    def __call__(self, p: ParameterSet, w: float, coords: SectionCoordinates, y, rtol=None):
         """``(P(y), T, X)``: the next section's coordinates, the time taken (s)
-        and the states at the samples (rows; co-rotating frame)."""
+        and the states at the samples (rows; co-rotating frame).  ``rtol``: a
+        looser tolerance for an early Newton iterate (default the options')."""
         m = self.model
         g = coords.ratios
         # one cycle of the first mesh: its driving body turns one pitch, the
@@ -247,12 +260,13 @@ class SectionMap:
         span = self.cycles * pitch
         self.calls += 1
         try:
-            r = self._F(x0=z0, p=np.r_[p.vector(), w, tscale, span])
+            F = self._F if rtol is None or rtol <= self.opts.rtol else self._integrator(rtol)
+            r = F(x0=z0, p=np.r_[p.vector(), w, tscale, span])
         except RuntimeError as e:
             raise SolverError(f"{self.opts.method.upper()} failed on the mode-free section map "
                               f"({str(e).splitlines()[-1][:160]})", t=0.0, mode="mode-free",
                               state=x0) from e
-        self.steps += int(self._F.stats().get("nsteps", 0))
+        self.steps += int(F.stats().get("nsteps", 0))
         Z = np.column_stack([z0, np.array(r["xf"])]).T
         nx = m.nx
         if self.free_anchor:
@@ -548,13 +562,39 @@ def _scaled(r, scale):
     return float(np.max(np.abs(r) / scale))
 
 
+#: the loosest map tolerance of an early Newton iterate, and the residual
+#: below which every evaluation is at the options' tolerance
+LOOSE_RTOL, LOOSE_BELOW = 1e-5, 1e-4
+
+
+def _map_rtol(pred, options):
+    """Tolerance of the next map evaluation for a predicted residual
+    ``pred`` (inexact Newton): the map's error (~5 rtol, measured) stays
+    below 1 % of the residual it measures; at residuals below
+    ``LOOSE_BELOW`` (where the fixed point and its verification are
+    decided) the options' own tolerance."""
+    if pred < LOOSE_BELOW:
+        return options.rtol
+    return float(min(max(2e-3 * pred, options.rtol), LOOSE_RTOL))
+
+
 def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=False) -> _NewtonResult:
-    """Newton-Broyden on ``P(y) - y`` of the mode-free section map."""
+    """Newton-Broyden on ``P(y) - y`` of the mode-free section map.
+
+    Inexact: an iterate far from the fixed point is evaluated at a looser
+    tolerance (:func:`_map_rtol`); convergence, the stall test and the
+    predicted last step are decided on evaluations at the options' own
+    tolerance only; an iterate is evaluated loosely only where the
+    contraction measured so far predicts a residual above ``LOOSE_BELOW``.
+    ``rebuild_first`` (a cold start, far from the orbit): the first map is
+    evaluated loosely, and its orbit's Jacobian replaces ``J0`` if a mesh
+    changes contact on it."""
     floor = coords.floor(options)
     B = np.asarray(J0, float) - np.eye(len(y))
     hist = []
+    rt = _map_rtol(1.0 if rebuild_first else 0.0, options)
     try:
-        yk, _, X = smap(p, w, coords, y)
+        yk, _, X = smap(p, w, coords, y, rtol=rt)
     except SolverError as e:
         return _NewtonResult(y, B, math.inf, hist, False, f"the first map evaluation failed ({e})")
     r = yk - y
@@ -566,19 +606,24 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
     err = _scaled(r, scale)
     hist.append(err)
     rebuilt = False
-    while err >= tol and len(hist) <= max_iter:
+    exact = rt <= options.rtol  # the last evaluation at the options' tolerance
+    while (err >= tol or not exact) and len(hist) <= max_iter:
         try:
             dy = np.linalg.solve(B, -r)
         except np.linalg.LinAlgError:
             return _NewtonResult(y, B, err, hist, False, "the Newton matrix is singular (a multiplier at 1)")
-        if len(hist) >= 2 and err * (err / hist[-2]) < 0.3 * tol:
+        ratio = min(err / hist[-2], 1.0) if len(hist) >= 2 else 0.05
+        if exact and len(hist) >= 2 and err * ratio < 0.3 * tol:
             # the last contraction predicts a residual far below tol after this
             # step: take it unevaluated; the event-located check measures it
-            return _NewtonResult(y + dy, B, err * (err / hist[-2]), hist, True, "converged (predicted)")
+            return _NewtonResult(y + dy, B, err * ratio, hist, True, "converged (predicted)")
+        # loose only on a measured contraction (a guessed one can be far off:
+        # a residual measured no better than the map's error spoils the step)
+        rt = _map_rtol(err * ratio, options) if len(hist) >= 2 else options.rtol
         lam = 1.0
         for _ in range(5):
             try:
-                yk2, _, X2 = smap(p, w, coords, y + lam * dy)
+                yk2, _, X2 = smap(p, w, coords, y + lam * dy, rtol=rt)
             except SolverError:
                 lam *= 0.5
                 continue
@@ -589,6 +634,7 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
             lam *= 0.5
         else:
             return _NewtonResult(y, B, err, hist, False, "no step of the map could be integrated")
+        exact = rt <= options.rtol
         s = lam * dy
         # good Broyden update of B ~ dP/dy - I along the step taken
         B = B + np.outer(r2 - r - B @ s, s) / (s @ s)
@@ -604,10 +650,10 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
             # each time on an orbit that changes contact, whose separation moves)
             B = smap.jacobian(p, w, coords) - np.eye(len(y))
             rebuilt = True
-        if len(hist) >= 4 and err > 0.5 * hist[-2] and err < 100 * tol and err > tol:
+        if exact and len(hist) >= 4 and err > 0.5 * hist[-2] and err < 100 * tol and err > tol:
             # no longer contracting just above tol: the accuracy floor of the map
             return _NewtonResult(y, B, err, hist, False, f"stalled at {err:.2e} (accuracy floor)")
-    ok = err < tol
+    ok = err < tol and exact
     return _NewtonResult(y, B, err, hist, ok, "converged" if ok else f"not converged after {max_iter} steps")
 
 
