@@ -929,6 +929,40 @@ class HybridModel:
         return TrainPeriod(cycles, seconds, section_mesh, n_sec, revs, True, too_long,
                            float(drift), "; ".join(notes))
 
+    def outputs_fn(self, names) -> ca.Function:
+        """The compiled function of the named model outputs only (cached per
+        tuple of names): reading one output costs that output, not all."""
+        names = tuple(names)
+        cache = self.__dict__.setdefault("_outputs_fns", {})
+        f = cache.get(names)
+        if f is None:
+            f = cache[names] = self._fn(f"outputs_{len(cache)}",
+                                        ca.vertcat(*[self.output_exprs[n] for n in names]))
+        return f
+
+    def outputs_at(self, names, t, X, p, D, w_ref) -> np.ndarray:
+        """The named outputs at many states (columns of ``X``, modes ``D``
+        one per column or one for all): rows in the order of ``names``.  One
+        mapped call, the map compiled once per size class (4, 8, 16, ...)."""
+        t = np.atleast_1d(np.asarray(t, float))
+        k = len(t)
+        size = 4
+        while size < k:
+            size *= 2
+        cache = self.__dict__.setdefault("_outputs_maps", {})
+        key = (tuple(names), size)
+        F = cache.get(key)
+        if F is None:
+            F = cache[key] = self.outputs_fn(names).map(size)
+        X = np.asarray(X, float)
+        D = np.asarray(D, float)
+        if size > k:
+            t = np.r_[t, np.full(size - k, t[-1])]
+            X = np.column_stack([X, np.repeat(X[:, -1:], size - k, axis=1)])
+            if D.ndim == 2 and D.shape[1] == k:
+                D = np.column_stack([D, np.repeat(D[:, -1:], size - k, axis=1)])
+        return np.array(F(t[None, :], X, p.vector(), D, w_ref))[:, :k]
+
     def output_function(self, exprs: dict[str, ca.SX]) -> ca.Function:
         """Compile extra output expressions of the model's symbols."""
         return self._fn("extra", ca.vertcat(*exprs.values()))
@@ -1024,7 +1058,7 @@ class HybridModel:
             return d
         # tooth and phase from the mesh position; contact from the flank guards
         for _ in range(2):
-            y = self.eval_outputs(t0, x0, p, d, w_ref)
+            y = self.eval_outputs(t0, x0, p, d, w_ref, [f"{m.name}_position" for m in self.meshes])
             for j, m in enumerate(self.meshes):
                 pos = y[f"{m.name}_position"]
                 d[ND * j] += np.floor(pos)
@@ -1040,7 +1074,12 @@ class HybridModel:
                     d[ND * j + 2] = SEPARATED
         return d
 
-    def eval_outputs(self, t, x, p, d, w_ref) -> dict[str, float]:
+    def eval_outputs(self, t, x, p, d, w_ref, names=None) -> dict[str, float]:
+        """The model outputs (all, or ``names``) at one state."""
+        if names is not None:
+            names = tuple(names)
+            v = np.array(self.outputs_fn(names)(t, x, p.vector(), d, w_ref)).ravel()
+            return dict(zip(names, v))
         v = np.array(self.f_out(t, x, p.vector(), d, w_ref)).ravel()
         return dict(zip(self.output_names, v))
 

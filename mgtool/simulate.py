@@ -127,18 +127,21 @@ class Solution:
     def outputs(self, names: Sequence[str] | None = None) -> dict[str, np.ndarray]:
         m = self._model
         names = list(names) if names is not None else list(m.output_names)
-        fns = [(m.f_out, m.output_names)]
-        if self._extra is not None:
-            fns.append(self._extra)
         res = {}
-        for f, fnames in fns:
-            want = [n for n in names if n in fnames]
-            if not want:
-                continue
-            F = f.map(len(self.t))
-            Y = np.array(F(self.t[None, :], self.x.T, self.params.vector(), self.d.T, self.w_ref))
-            for n in want:
-                res[n] = Y[fnames.index(n)]
+        # the model's outputs through a function of exactly those (cached)
+        want = [n for n in dict.fromkeys(names) if n in m.output_exprs]
+        if want:
+            Y = m.outputs_at(want, self.t, self.x.T, self.params, self.d.T, self.w_ref)
+            for i, n in enumerate(want):
+                res[n] = Y[i]
+        if self._extra is not None:
+            f, fnames = self._extra
+            want = [n for n in names if n in fnames and n not in res]
+            if want:
+                Y = np.array(f.map(len(self.t))(self.t[None, :], self.x.T, self.params.vector(), self.d.T,
+                                                self.w_ref))
+                for n in want:
+                    res[n] = Y[fnames.index(n)]
         missing = [n for n in names if n not in res]
         if missing:
             raise KeyError(f"unknown output(s) {missing}; available: {m.output_names}")

@@ -502,7 +502,14 @@ class SteadyState:
         mesh = names[0] if mesh is None else mesh
         if mesh not in names:
             raise MgtoolError(f"unknown mesh {mesh!r}; meshes: {', '.join(names)}")
-        F = sol[f"{mesh}_force"]
+        # the extrema of the force are located events (its own extrema, or a
+        # mode change where it kinks or jumps): the samples at event times
+        # hold them, so the force is evaluated there only
+        at = np.isin(sol.t, np.array([e.t for e in sol.events]))
+        at[0] = at[-1] = True
+        idx = np.flatnonzero(at)
+        F = sol._model.outputs_at([f"{mesh}_force"], sol.t[idx], sol.x[idx].T, sol.params, sol.d[idx].T,
+                                  sol.w_ref)[0]
         c = sol.d[:, ND * names.index(mesh) + 2]
         return {"min": float(F.min()), "max": float(F.max()),
                 "mean": self.means[f"{mesh}_force"],
@@ -839,8 +846,9 @@ def _tooth_passes(model, p, w, run):
     minus at its start, rounded (whole for a run of whole periods)."""
     ts, xs, ds = run[0], run[1], run[2]
     table = _phase_table(model, p)
-    y0 = model.eval_outputs(ts[0], xs[0], p, ds[0], w)
-    y1 = model.eval_outputs(ts[-1], xs[-1], p, ds[-1], w)
+    names = [f"theta_{m.a}" for m in model.meshes]
+    y0 = model.eval_outputs(ts[0], xs[0], p, ds[0], w, names)
+    y1 = model.eval_outputs(ts[-1], xs[-1], p, ds[-1], w, names)
     return np.array([round((y1[f"theta_{m.a}"] - y0[f"theta_{m.a}"]) * table[j][0] / (2 * math.pi))
                      for j, m in enumerate(model.meshes)], float)
 

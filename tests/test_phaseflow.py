@@ -90,3 +90,17 @@ def test_speed_prescribed_driver_is_not_applicable():
     assert not phase_flow(sim).applicable
     ss = steady_state(m, m.default_params())
     assert ss.periodic
+
+
+@pytest.mark.parametrize("name,J_l", [("paper_4dof", 7.5e-3), ("two_stage_reducer", None)])
+def test_summary_extrema_are_those_of_all_samples(name, J_l):
+    """SteadyState.summary evaluates the force at the event samples only
+    (its extrema are located events or mode changes): the same min and max
+    as over every sample, separation and two meshes included."""
+    m = load_model(name)
+    p = m.default_params() if J_l is None else m.default_params().replace(J_l=J_l)
+    ss = steady_state(m, p, analyse_periods=2)
+    for mesh in (mm.name for mm in m.meshes):
+        s = ss.summary(mesh)
+        F = ss.solution[f"{mesh}_force"]
+        assert s["min"] == F.min() and s["max"] == F.max()
