@@ -205,6 +205,8 @@ class PhaseFlow:
                         best = (int(j[c]), float(te_all[c]), act[r[c]], Ye[:, c].copy())
             t_stop = T[-1] if best is None else best[1]
             if log_outputs and ne:
+                if best is None:
+                    E = _crossed_at_end(E, Ed, sim.ev_dirs)
                 r, j, ta, tb, guess, sg = sim._brackets(T, E, Ed, sim.ev_dirs)
                 tb = np.minimum(tb, t_stop)
                 keep = (guess > t + 1e-15) & (ta < tb) & (guess <= t_stop)
@@ -250,6 +252,25 @@ class PhaseFlow:
         order = np.argsort(np.array(ts), kind="stable")  # output events were logged out of order
         events.sort(key=lambda e: e.t)
         return (np.array(ts)[order], np.array(xs)[order], np.array(ds)[order], events, secs)
+
+
+def _crossed_at_end(E, Ed, dirs, rel=1e-12):
+    """Output events that cross exactly at the call's end (a marker at a
+    phase end: K and L on a step or at a ramp's end) have their value there
+    within round-off of zero, on either side: moving in the event's
+    direction, it is taken as crossed (set to 0), so the event is logged
+    once, in this call (the next one ignores a crossing at its start)."""
+    e, ed = E[:, -1], Ed[:, -1]
+    tiny = rel * np.max(np.abs(E), axis=1)
+    near = (np.abs(e) <= tiny) & (e != 0)
+    # before the crossing: below 0 rising (direction +1 or 0) or above 0 falling
+    before = ((e < 0) & (ed > 0) & (dirs >= 0)) | ((e > 0) & (ed < 0) & (dirs <= 0))
+    fix = near & before
+    if not fix.any():
+        return E
+    E = E.copy()
+    E[fix, -1] = 0.0
+    return E
 
 
 def phase_flow(sim) -> PhaseFlow:
