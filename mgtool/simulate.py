@@ -516,11 +516,17 @@ class Simulator:
             t_stop = T[-1] if best is None else best[1]
             if log_outputs and ne:
                 r, j, ta, tb, guess, sg = self._brackets(T, E, Ed, self.ev_dirs)
-                tb = np.minimum(tb, t_stop)
-                keep = (guess > t + 1e-15) & (ta < tb) & (guess <= t_stop)
+                # a window ignores a crossing within 1e-15 s after its start, so
+                # it keeps one within 1e-15 s after its end (a marker at the
+                # located mode change, late by round-off, is logged once)
+                t_keep = t_stop + 1e-15
+                tb = np.minimum(tb, t_keep)
+                keep = (guess > t + 1e-15) & (ta < tb) & (guess <= t_keep)
                 r, j, ta, tb, guess, sg = r[keep], j[keep], ta[keep], tb[keep], guess[keep], sg[keep]
                 if r.size:
                     tl, Yl, ok = self._locate(self._f_e2, r, win, E, Ed, j, ta, tb, guess)
+                    late = tl > t_stop  # by round-off only: at the mode change itself
+                    tl = np.where(late, t_stop, tl)
                     for c in np.flatnonzero(ok & (tl > t + 1e-15) & (tl <= t_stop)):
                         events.append(_event(tl[c], self.ev_kinds[r[c]], Yl[:nx, c], m.mode_name(d), sg[c]))
                         if record:

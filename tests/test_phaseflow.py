@@ -109,8 +109,9 @@ def test_summary_extrema_are_those_of_all_samples(name, J_l):
 @pytest.mark.parametrize("reading", ["table2", "ramp_ends", "ramp_start", "step"])
 def test_markers_on_phase_boundaries_are_logged_once(reading):
     """K and L of a reading that puts them at a phase end (a step, a ramp's
-    start or end) cross exactly at the end of a call: logged once, at the
-    time Simulator.run finds (the report's readings run on them)."""
+    start or end) cross exactly at the end of a call (of a window for
+    Simulator.run), late or early by round-off: logged once per cycle by
+    both, at the same time (the report's readings run on them)."""
     from mgtool.margins import READINGS, MarginAnalysis, load_for_reading
     rd = READINGS[reading]
     m = load_for_reading("paper_4dof", rd)
@@ -125,11 +126,7 @@ def test_markers_on_phase_boundaries_are_logged_once(reading):
     for kind in ("K", "L"):
         t1 = [e.t for e in r1[3] if e.kind == kind]
         t2 = [e.t for e in r2[3] if e.kind == kind]
-        assert len(t2) == 2, (kind, t2)  # once per cycle
-        if reading == "step":
-            # K and L on the steps: at a stiffness change each (Simulator.run
-            # misses K there: its window ends at the located step, where the
-            # marker has not yet crossed by round-off)
+        assert len(t1) == len(t2) == 2, (kind, t1, t2)  # once per cycle
+        np.testing.assert_allclose(t2, t1, rtol=0, atol=1e-11)
+        if reading == "step":  # on the steps: at a stiffness change each
             assert all(np.min(np.abs(changes - t)) < 1e-12 for t in t2)
-        else:
-            np.testing.assert_allclose(t2, t1, rtol=0, atol=1e-11)
