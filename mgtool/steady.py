@@ -619,7 +619,7 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
             dy = np.linalg.solve(B, -r)
         except np.linalg.LinAlgError:
             return _NewtonResult(y, B, err, hist, False, "the Newton matrix is singular (a multiplier at 1)")
-        ratio = min(err / hist[-2], 1.0) if len(hist) >= 2 else 0.05
+        ratio = (min(err / hist[-2], 1.0) if hist[-2] > 0 else 0.0) if len(hist) >= 2 else 0.05
         if exact and len(hist) >= 2 and err * ratio < 0.3 * tol:
             # the last contraction predicts a residual far below tol after this
             # step: take it unevaluated; the event-located check measures it
@@ -636,7 +636,7 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
                 continue
             r2 = yk2 - (y + lam * dy)
             err2 = _scaled(r2, np.maximum(np.ptp(X2 @ coords.R.T, axis=0), floor))
-            if err2 < 2 * err or lam < 0.1:
+            if err2 < max(2 * err, tol) or lam < 0.1:
                 break
             lam *= 0.5
         else:
@@ -644,7 +644,8 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
         exact = rt <= options.rtol
         s = lam * dy
         # good Broyden update of B ~ dP/dy - I along the step taken
-        B = B + np.outer(r2 - r - B @ s, s) / (s @ s)
+        if s @ s > 0:  # (a zero step: the start was the fixed point already)
+            B = B + np.outer(r2 - r - B @ s, s) / (s @ s)
         y, r = y + s, r2
         scale = np.maximum(np.ptp(X2 @ coords.R.T, axis=0), floor)
         err = _scaled(r, scale)

@@ -1,0 +1,59 @@
+"""Edges of the inexact Newton shooting (mgtool.steady): a start that is
+already the fixed point, and a cold start whose first, loose map evaluation
+is followed by the exact ones before anything is declared converged."""
+import numpy as np
+
+from mgtool.loading import load_model
+from mgtool.model import ModelBuilder, constant_stiffness
+from mgtool.params import Parameter
+from mgtool.steady import steady_state
+
+
+def _constant_pair():
+    """A speed-driven pinion and a wheel under a constant drag through a
+    constant-stiffness mesh: the static equilibrium is the steady motion."""
+    b = ModelBuilder("pair", (Parameter("J", "kg m^2", 1e-4, lower=0.0, lower_open=True),
+                              Parameter("T_drag", "N m", 2.0)))
+    b.body("pinion", 1.0, kinematic_speed=100.0)
+    b.body("wheel", b.p["J"])
+    b.mesh("mesh", "pinion", "wheel", 0.05, 0.05, 20, constant_stiffness(1e8), 50.0)
+    b.torque("drag", "wheel", lambda omega: -b.p["T_drag"])
+    return b.build()
+
+
+def test_start_at_the_fixed_point():
+    """Residual exactly zero at the start (no step to take, no 0/0 in the
+    Broyden update or the contraction): periodic, force = drag / radius."""
+    m = _constant_pair()
+    ss = steady_state(m, m.default_params())
+    assert ss.periodic and ss.method == "newton", ss.method_note
+    assert np.all(np.isfinite(ss.jacobian))
+    s = ss.summary()
+    np.testing.assert_allclose([s["min"], s["max"], s["mean"]], 2.0 / 0.05, rtol=1e-9)
+
+
+def test_warm_start_from_its_own_orbit():
+    """Started from its own section state and Jacobian, Newton needs one
+    exact map evaluation and the analysed period repeats the orbit."""
+    m = load_model("paper_4dof")
+    p = m.default_params().replace(J_l=3e-4)
+    ss = steady_state(m, p)
+    again = steady_state(m, p, start=ss.section_state())
+    assert again.periodic and again.method == "newton"
+    assert again.periods_run <= 2
+    np.testing.assert_allclose(again.summary()["max"], ss.summary()["max"], rtol=1e-9)
+
+
+def test_cold_start_converges_on_exact_evaluations():
+    """The first (loose, rtol 1e-5) evaluation never decides convergence:
+    the result equals the run-in's to its tolerance, with and without tooth
+    separation."""
+    m = load_model("paper_4dof")
+    for J in (3e-4, 7.5e-3):
+        p = m.default_params().replace(J_l=J)
+        a = steady_state(m, p)
+        b = steady_state(m, p, method="run_in")
+        assert a.method == "newton" and a.mismatch < 1e-8
+        for key in ("min", "max"):
+            rng = b.summary()["max"] - b.summary()["min"]
+            assert abs(a.summary()[key] - b.summary()[key]) < 1e-7 * rng
