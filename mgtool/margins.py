@@ -47,7 +47,9 @@ import numpy as np
 from .errors import MgtoolError, ModelError, ParameterError
 from .loading import mesh_partition
 from .reduce import cccoi_rm
-from .simulate import OutputEvent, SolverOptions, static_equilibrium, steady_simulator, steady_state
+from .steady import _phase_table
+from .simulate import (OutputEvent, SolverOptions, frozen_equilibria, static_equilibrium, steady_simulator,
+                       steady_state)
 
 V_ZERO, V_EXT = "v_zero", "v_extremum"
 
@@ -439,17 +441,18 @@ class MarginAnalysis:
         stiffness of the chosen mesh) and O2 (double-pair, the highest):
         the static equilibria with that mesh stiffness frozen."""
         m = self.model
-        ks = [m.value(x.k_start, p) for x in m.meshes[self.mesh_index].phases]
-        out = {}
-        for label, k in (("single", min(ks)), ("double", max(ks))):
+        table = _phase_table(m, p)  # one compiled call: every mesh's phase stiffness
+        ks = table[self.mesh_index][1][:, 2]
+        sets = []
+        for k in (ks.min(), ks.max()):
             stiff = [None] * len(m.meshes)
-            for j, mj in enumerate(m.meshes):  # the other meshes at their mean level
-                kj = [m.value(x.k_start, p) for x in mj.phases]
-                stiff[j] = k if j == self.mesh_index else 0.5 * (min(kj) + max(kj))
-            x, d = static_equilibrium(m, p, w_ref, mesh_stiffness=stiff if len(stiff) > 1 else k,
-                                      return_mode=True)
-            out[label] = float(np.array(self.f_red(0.0, x, p.vector(), d, w_ref))[0, 0])
-        return out
+            for j, (_, ph) in enumerate(table):  # the other meshes at their mean level
+                stiff[j] = k if j == self.mesh_index else 0.5 * (ph[:, 2].min() + ph[:, 2].max())
+            sets.append(stiff)
+        eq = frozen_equilibria(m, p, w_ref, sets)
+        red = np.array(self.f_red.map(2)(0.0, np.column_stack([x for x, _ in eq]), p.vector(),
+                                         np.column_stack([d for _, d in eq]), w_ref))
+        return {"single": float(red[0, 0]), "double": float(red[0, 1])}
 
     def _orbit_energy(self, p, w_ref):
         """``E(point) = v^2 + w^2 (delta - delta_O)^2`` per window (rad^2/s^2),

@@ -694,6 +694,56 @@ def static_equilibrium(model, p: ParameterSet, w_ref: float, t0: float = 0.0,
                       t=t0, mode=model.mode_name(d), state=x)
 
 
+def frozen_equilibria(model, p: ParameterSet, w_ref: float, stiffness, t0: float = 0.0):
+    """Static equilibria with the meshes' stiffness frozen, for several sets
+    at once: ``stiffness`` a sequence of per-mesh stiffness sequences (N/m);
+    returns ``[(x, d), ...]`` as :func:`static_equilibrium` with
+    ``mesh_stiffness=set, return_mode=True`` (the foci of the phase plane).
+
+    The sets are solved together in drive-side contact (one mapped
+    acceleration and one mapped Jacobian call per Newton iteration); a set
+    whose solution is not in drive contact of every mesh, or does not
+    converge, is handed to :func:`static_equilibrium` (back-side contact,
+    the flank just touching)."""
+    n, nx = model.nx // 2, model.nx
+    free = model.free_bodies
+    kin = model.builder.reference_speed is not None
+    anchor = model.meshes[0].a
+    unknown = list(range(n)) if kin else [i for i, nm in enumerate(free) if nm != anchor]
+    S = np.atleast_2d(np.asarray(stiffness, float))
+    K = S.shape[0]
+    pv = p.vector()
+    d0 = model.initial_mode(np.zeros(nx), p, t0, w_ref)
+    D = np.repeat(d0[:, None], K, axis=1)
+    D[2::ND, :] = DRIVE
+    D[3::ND, :] = S.T
+    X = np.zeros((nx, K))
+    F_acc, F_jac = model.f_ode.map(K), model.f_jac.map(K)
+
+    def acc(X):
+        return np.array(F_acc(t0, X, pv, D, w_ref))[n:][unknown]
+
+    r = acc(X)
+    scale = np.maximum(np.max(np.abs(r), axis=0), 1e-300) if unknown else np.ones(K)
+    done = np.max(np.abs(r), axis=0) < 1e-13 * scale if unknown else np.ones(K, bool)
+    for _ in range(30):
+        if done.all():
+            break
+        J = np.array(F_jac(t0, X, pv, D, w_ref)).reshape(nx, K, nx)
+        for k in np.flatnonzero(~done):
+            X[unknown, k] -= np.linalg.solve(J[n:, k, :][unknown][:, unknown], r[:, k])
+        r = acc(X)
+        done = np.max(np.abs(r), axis=0) < 1e-13 * scale
+    G = np.array(model.f_guard.map(K)(t0, X, pv, D, w_ref))[:model._guards.shape[0]]
+    out = []
+    for k in range(K):
+        if done[k] and np.all(G[2::4, k] > 0):  # every drive flank loaded
+            out.append((X[:, k].copy(), D[:, k].copy()))
+        else:
+            out.append(static_equilibrium(model, p, w_ref, t0, mesh_stiffness=list(S[k]), return_mode=True))
+    return out
+
+
 def simulate(model, p: ParameterSet, t_end: float, options: SolverOptions = SolverOptions(), *,
              x0=None, output_events: Sequence[OutputEvent] = (), extra_outputs: dict | None = None) -> Solution:
     """Transient from the static equilibrium (or ``x0``) over ``[0, t_end]`` s."""

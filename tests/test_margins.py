@@ -99,3 +99,27 @@ def test_cli_margins_and_bad_input(tmp_path):
     assert main(["critical", "--param", "nope"]) == 2
     assert main(["critical", "--range", "1e-3"]) == 2
     assert main(["margins", "--marker", "1.5"]) == 2
+
+
+def test_foci_batched_equal_one_by_one():
+    """MarginAnalysis.foci solves O1 and O2 together (frozen_equilibria):
+    the same reduced twists as static_equilibrium one stiffness at a time,
+    for one mesh and for each mesh of a two-stage train."""
+    import numpy as _np
+    from mgtool.loading import load_model as _load
+    from mgtool.margins import MarginAnalysis as _MA
+    from mgtool.motor import operating_speed
+    from mgtool.simulate import static_equilibrium
+    for name, mesh in (("paper_4dof", None), ("two_stage_reducer", "mesh1"), ("two_stage_reducer", "mesh2")):
+        m = _load(name)
+        an = _MA(m, mesh=mesh)
+        p = m.default_params()
+        w = operating_speed(m, p)
+        got = an.foci(p, w)
+        ks = [m.value(x.k_start, p) for x in m.meshes[an.mesh_index].phases]
+        for label, k in (("single", min(ks)), ("double", max(ks))):
+            stiff = [k if j == an.mesh_index else 0.5 * (min(kj) + max(kj))
+                     for j, kj in enumerate([[m.value(x.k_start, p) for x in mj.phases] for mj in m.meshes])]
+            x, d = static_equilibrium(m, p, w, mesh_stiffness=stiff, return_mode=True)
+            want = float(_np.array(an.f_red(0.0, x, p.vector(), d, w))[0, 0])
+            assert abs(got[label] - want) <= 1e-12 * abs(want), (name, mesh, label)
