@@ -174,12 +174,29 @@ class PhaseFlow:
             # end the call just past the predicted next crossing of another
             # guard (contact, the other meshes' phases), as Simulator.run does:
             # little is integrated beyond it and thrown away
+            # (a phase guard of another mesh moves linearly; a flank guard
+            # oscillates: its crossing is predicted by the quadratic through
+            # its value, rate and curvature, so a deflection that is falling
+            # but turns back before zero does not cut the call)
             act = [a for a in m.active_guards(d) if a[0] >= 2]
             if act:
                 g0, gd0 = m.eval_guards(t, x, p, d, w_ref)
+                gdd = None
                 for gi, direc, _, _ in act:
-                    if direc * gd0[gi] > 0 and direc * g0[gi] < 0:
-                        span = min(span, (-g0[gi] / gd0[gi] * 1.02 + 0.5 * spacing) * om)
+                    a0, a1 = direc * g0[gi], direc * gd0[gi]  # approaching zero from below
+                    if not (a1 > 0 and a0 < 0):
+                        continue
+                    tau = -a0 / a1
+                    if gi % 4 >= 2:  # a flank
+                        if gdd is None:
+                            gdd = np.array(sim._f_g2(t, x, pv, d, w_ref)).ravel()
+                        a2 = direc * gdd[gi]
+                        disc = a1 * a1 - 2 * a2 * a0
+                        if a2 < 0 and disc < 0:
+                            continue  # turns back before zero
+                        if a2 != 0:  # the smaller positive root, for either sign of a2
+                            tau = (-a1 + math.sqrt(disc)) / a2
+                    span = min(span, (tau * 1.02 + 0.5 * spacing) * om)
             need = span / om / spacing * DENSITY
             if need > _SIZES[-1]:  # a long phase: in pieces of the largest grid
                 span, need = _SIZES[-1] / DENSITY * spacing * om, _SIZES[-1]
