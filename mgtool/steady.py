@@ -572,6 +572,9 @@ def _scaled(r, scale):
 #: the loosest map tolerance of an early Newton iterate, and the residual
 #: below which every evaluation is at the options' tolerance
 LOOSE_RTOL, LOOSE_BELOW = 1e-5, 1e-4
+#: the tolerance of a warm start's first map: its error (~5e-8) stays below
+#: what a neighbour's residual and the predicted last step allow
+WARM_RTOL = 1e-8
 
 
 def _map_rtol(pred, options):
@@ -599,7 +602,7 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
     floor = coords.floor(options)
     B = np.asarray(J0, float) - np.eye(len(y))
     hist = []
-    rt = _map_rtol(1.0 if rebuild_first else 0.0, options)
+    rt = _map_rtol(1.0, options) if rebuild_first else max(options.rtol, min(WARM_RTOL, LOOSE_RTOL))
     try:
         yk, _, X = smap(p, w, coords, y, rtol=rt)
     except SolverError as e:
@@ -615,6 +618,17 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
     rebuilt = False
     exact = rt <= options.rtol  # the last evaluation at the options' tolerance
     while (err >= tol or not exact) and len(hist) <= max_iter:
+        if not exact and err < 10 * tol:
+            # a loose evaluation already near tol (a start at or next to the
+            # fixed point): measure it exactly here rather than step on noise
+            try:
+                yk, _, X = smap(p, w, coords, y)
+            except SolverError as e:
+                return _NewtonResult(y, B, err, hist, False, f"a map evaluation failed ({e})")
+            r = yk - y
+            err = hist[-1] = _scaled(r, np.maximum(np.ptp(X @ coords.R.T, axis=0), floor))
+            exact = True
+            continue
         try:
             dy = np.linalg.solve(B, -r)
         except np.linalg.LinAlgError:
