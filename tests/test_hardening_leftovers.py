@@ -106,19 +106,35 @@ def test_a_recorder_still_sees_a_warning_of_a_command(tmp_path, capsys):
 
 
 # ------------------------------------------------------------------ sweep --set, before any work
-def test_sweep_of_a_model_the_margins_cannot_read_records_failures_not_a_traceback(tmp_path):
-    # the worker's initializer built the MarginAnalysis and raised (no K/L markers on a constant
-    # stiffness): the pool broke with a traceback; now each point records the error
+def test_sweep_of_a_model_the_margins_cannot_read(tmp_path):
+    # a constant stiffness has no K/L markers: margins are refused before any
+    # work (exit 2, one line, nothing written); its steady states still sweep
+    # (the points once all failed: the worker built the MarginAnalysis always)
     from mgtool.sweep import open_study
     model = _pair_model(tmp_path, law="constant_stiffness", args="(1e8)")
     out = tmp_path / "s.nc"
-    r = _mgtool("sweep", "--model", str(model), "--grid", "J=1e-4,2e-4", "--out", str(out), "--no-progress",
-                "--workers", "1")
-    assert r.returncode == 1 and "Traceback" not in r.stderr, r.stderr
-    assert "2/2 points, 2 failed" in r.stdout
+    r = _mgtool("sweep", "--model", str(model), "--grid", "J=1e-4,2e-4", "--compute", "steady,margins",
+                "--out", str(out), "--no-progress", "--workers", "1")
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    assert "--compute margins" in r.stderr and "has no K/L markers" in r.stderr
+    assert not out.exists()
+    r = _mgtool("sweep", "--model", str(model), "--grid", "J=1e-4,2e-4", "--compute", "steady", "--out", str(out),
+                "--no-progress", "--workers", "1")
+    assert r.returncode == 0 and "Traceback" not in r.stderr, r.stderr
+    assert "2/2 points, 0 failed" in r.stdout
     ds = open_study(out)
-    assert list(ds["status"].values) == ["failed", "failed"]
-    assert all("has no K/L markers" in e for e in ds["error"].values)
+    assert list(ds["status"].values) == ["ok", "ok"]
+    assert all(ds["periodic"].values == 1.0)
+
+
+def test_sweep_grid_points_are_checked_before_any_work(tmp_path):
+    # k_min <= k_max across two axes: refused with the point's coordinates
+    out = tmp_path / "s.nc"
+    r = _mgtool("sweep", "--model", "gear_rattle_1dof", "--grid", "k_min=lin:1e8:4e8:4", "--grid", "k_max=2e8,3e8",
+                "--compute", "steady", "--out", str(out), "--no-progress")
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    assert "sweep point k_min=3e+08, k_max=2e+08" in r.stderr and "k_min <= k_max" in r.stderr
+    assert not out.exists()
 
 
 @pytest.mark.parametrize("assignment,needles", [

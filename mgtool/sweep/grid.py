@@ -8,6 +8,7 @@ import csv
 import hashlib
 import importlib
 import importlib.util
+import itertools
 import json
 import math
 from dataclasses import asdict, dataclass, field
@@ -15,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..errors import MgtoolError, ParameterError
 from ..simulate import SolverOptions
 
 #: the quantities a study can compute (``--compute``)
@@ -226,17 +227,33 @@ def validate(study: Study):
         if name not in p0:
             raise ParameterError(f"unknown parameter {name!r} of model {model.name}; "
                                  f"parameters: {', '.join(p0)}")
+    if "margins" in study.compute and model.meshes:
+        kinds = {mk.kind for mk in model.meshes[0].markers}
+        if not {"K", "L"} <= kinds:
+            raise ParameterError(f"--compute margins: model {model.name} has no K/L markers on mesh "
+                                 f"{model.meshes[0].name!r} (its stiffness law defines {sorted(kinds) or 'none'}); "
+                                 f"compute steady or spectrum only")
     if study.is_grid:
         for a in study.axes:
             if not a.values:
                 raise ParameterError(f"the axis of {a.name!r} is empty")
             for v in a.values:
                 p0.specs[a.name].check(v)
+        combos = itertools.product(*[a.values for a in study.axes])
+        names = [a.name for a in study.axes]
     else:
         if not study.points:
             raise ParameterError("the list of points is empty")
-        for pt in study.points:
-            p0.replace(**dict(zip(study.names, pt)))
+        combos, names = study.points, list(study.names)
+    # every point's parameter set, its constraints (k_min <= k_max ...) and
+    # the model's own checks, before any work: a point outside them is
+    # refused with its coordinates, not computed and recorded as failed
+    for pt in combos:
+        try:
+            model.check_params(p0.replace(**dict(zip(names, pt))))
+        except MgtoolError as e:
+            at = ", ".join(f"{n}={v:g}" for n, v in zip(names, pt))
+            raise ParameterError(f"sweep point {at}: {e}") from None
     return model, p0
 
 

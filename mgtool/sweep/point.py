@@ -13,7 +13,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..errors import MgtoolError
+from ..errors import MgtoolError, ModelError
 from ..simulate import SolverOptions
 from .grid import Study, _floquet_function
 from .store import _write_record
@@ -25,7 +25,9 @@ _LOCK = threading.Lock()
 
 
 def _analysis(model_spec: str, options: SolverOptions):
-    """The model and its MarginAnalysis, built once per worker (thread)."""
+    """The model and its MarginAnalysis, built once per worker (thread);
+    ``(model, None, error)`` for a model the margins cannot read (no K/L
+    markers): its steady states are still computed."""
     key = (model_spec, options, threading.get_ident())
     with _LOCK:
         hit = _CACHE.get(key)
@@ -33,11 +35,24 @@ def _analysis(model_spec: str, options: SolverOptions):
         from ..loading import load_model
         from ..margins import MarginAnalysis
         model = load_model(model_spec)
-        hit = (model, MarginAnalysis(model, options))
+        try:
+            hit = (model, MarginAnalysis(model, options), None)
+        except ModelError as e:
+            hit = (model, None, e)
         with _LOCK:
             _CACHE[key] = hit
             _CACHE["builds"] = _CACHE.get("builds", 0) + 1
     return hit
+
+
+def _steady(model, an, p, options, tol, start):
+    """The steady state of a point: the margins' (its events logged) where
+    the model has them, else mgtool.steady_state over the same two cycles."""
+    if an is not None:
+        return an.steady(p, tol=tol, start=start)
+    from ..margins import TSPDR
+    from ..steady import steady_state
+    return steady_state(model, p, options, tol=tol, start=start, analyse_periods=TSPDR().analyse_cycles)
 
 
 def _periodic_solver(model_spec: str, options: SolverOptions):
@@ -46,7 +61,7 @@ def _periodic_solver(model_spec: str, options: SolverOptions):
     with _LOCK:
         hit = _CACHE.get(key)
     if hit is None:
-        model, _ = _analysis(model_spec, options)
+        model = _analysis(model_spec, options)[0]
         hit = _floquet_function()(model, options)
         with _LOCK:
             _CACHE[key] = hit
@@ -81,9 +96,11 @@ def compute_point(model_spec: str, options: SolverOptions, tol: float, base: dic
     _trace(index)
     vals, strs = {}, {}
     try:
-        model, an = _analysis(model_spec, options)
+        model, an, why = _analysis(model_spec, options)
+        if an is None and "margins" in compute:
+            raise why
         p = model.default_params().replace(**dict(base)).replace(**dict(zip(names, values)))
-        ss = an.steady(p, tol=tol, start=_warm_state(warm))
+        ss = _steady(model, an, p, options, tol, _warm_state(warm))
         warm = _warm_record(ss)
         if "steady" in compute:
             s = ss.summary(model.meshes[0].name)
