@@ -42,6 +42,7 @@ import math
 import warnings
 from dataclasses import dataclass, field
 
+import casadi as ca
 import numpy as np
 
 from .errors import MgtoolError, ModelError, ParameterError
@@ -286,6 +287,17 @@ class MarginAnalysis:
         self.S, self.A = partition or mesh_partition(model, self.mesh_index)
         self.reduced = cccoi_rm(model, self.S, self.A)
         self.f_red = model.output_function(self.reduced)
+        # the reduced twist and velocity of CCCOI-RM are weighted means of twists
+        # and rates: linear in the state, so an orbit of many samples is one
+        # matrix product (any reduction that is not goes through f_red)
+        e2 = ca.vertcat(*list(self.reduced.values())[:2])
+        tx = ca.vertcat(model._t, model._x)
+        Jr = ca.jacobian(e2, tx)
+        self._red_lin = None
+        if not ca.depends_on(Jr, tx) and not ca.depends_on(e2, model._d):
+            self._red_lin = ca.Function("reduced_affine", [model._p, model._w],
+                                        [Jr, ca.substitute(e2, tx, ca.DM.zeros(tx.shape))])
+        self._red_coef = (None, None)
         # K, L of the chosen mesh: the model's own marker events when it has
         # one mesh; for several meshes (whose markers all share the kinds K, L)
         # the chosen mesh's markers are logged again under kinds of their own
@@ -319,8 +331,23 @@ class MarginAnalysis:
         return steady_state(self.model, p, self.options, simulator=self.sim,
                             analyse_periods=self.config.analyse_cycles, **kw)
 
+    def _reduced(self, t, X, sol, D=None):
+        """Reduced twist and velocity (rows) at times ``t`` and states ``X``
+        (columns): one matrix product where they are linear in the state."""
+        t = np.atleast_1d(np.asarray(t, float))
+        if self._red_lin is not None:
+            key = (tuple(sol.params.vector()), float(sol.w_ref))
+            if self._red_coef[0] != key:
+                Jr, b0 = self._red_lin(sol.params.vector(), sol.w_ref)
+                self._red_coef = (key, (np.array(Jr), np.array(b0)))
+            Jr, b0 = self._red_coef[1]
+            return Jr[:, 1:] @ X + Jr[:, :1] * t[None, :] + b0
+        if D is None:
+            D = np.column_stack([self._d_at(sol, ti) for ti in t])
+        return np.array(self.f_red.map(len(t))(t[None, :], X, sol.params.vector(), D, sol.w_ref))[:2]
+
     def _point(self, name, e, sol):
-        y = np.array(self.f_red(e.t, e.x, sol.params.vector(), self._d_at(sol, e.t), sol.w_ref)).ravel()
+        y = self._reduced(e.t, np.asarray(e.x, float)[:, None], sol)[:, 0]
         return Point(name, e.t, float(y[0]), float(y[1]), tuple(float(v) for v in e.x))
 
     def orbit(self, ss, cycles: int = 1):
@@ -328,8 +355,7 @@ class MarginAnalysis:
         cycles of a steady state from :meth:`steady`: ``(t, delta, v)``."""
         sol = ss.solution
         sel = sol.t <= sol.t[0] + ss.period * cycles + 1e-15
-        Y = np.array(self.f_red.map(int(sel.sum()))(sol.t[sel][None, :], sol.x[sel].T,
-                                                     sol.params.vector(), sol.d[sel].T, sol.w_ref))
+        Y = self._reduced(sol.t[sel], sol.x[sel].T, sol, sol.d[sel].T)
         return sol.t[sel], Y[0], Y[1]
 
     @staticmethod

@@ -49,44 +49,26 @@ def self_intersections(x: np.ndarray, y: np.ndarray, closed: bool = True, scale=
 
 
 def _candidate_pairs(a, b):
-    """Pairs ``i < j`` of segments whose bounding boxes may overlap: the
-    segments are hashed into a uniform grid of cells at least as large as
-    the largest segment, so each lies in at most 2 x 2 cells and only
-    segments sharing a cell are compared (vectorised; near linear in the
-    number of segments for an orbit)."""
+    """Pairs ``i < j`` of segments whose bounding boxes overlap, by sweep
+    and prune: the segments sorted by their left end, each paired with the
+    ones that start before it ends in x (a ``searchsorted`` per segment,
+    the ranges expanded at once), then the y extents compared (vectorised;
+    near linear in the number of segments for an orbit)."""
     lo, hi = np.minimum(a, b), np.maximum(a, b)
     n = len(a)
-    span = np.max(hi, axis=0) - np.min(lo, axis=0)
-    ext = np.max(hi - lo, axis=0)
-    cell = np.maximum(np.maximum(ext, span / max(int(np.sqrt(n)), 1)), 1e-12)
-    c0 = np.floor((lo - np.min(lo, axis=0)) / cell).astype(np.int64)
-    c1 = np.floor((hi - np.min(lo, axis=0)) / cell).astype(np.int64)
-    ncol = int(np.max(c1[:, 1])) + 2
-    segs, cells = [], []
-    for dx in (0, 1):
-        for dy in (0, 1):
-            m = (c0[:, 0] + dx <= c1[:, 0]) & (c0[:, 1] + dy <= c1[:, 1])
-            idx = np.flatnonzero(m)
-            segs.append(idx)
-            cells.append((c0[idx, 0] + dx) * ncol + c0[idx, 1] + dy)
-    segs, cells = np.concatenate(segs), np.concatenate(cells)
-    order = np.lexsort((segs, cells))
-    segs, cells = segs[order], cells[order]
-    starts = np.flatnonzero(np.r_[True, cells[1:] != cells[:-1]])
-    counts = np.diff(np.r_[starts, len(cells)])
-    I, J = [], []
-    for k in np.unique(counts[counts > 1]):
-        st = starts[counts == k]
-        grid = segs[st[:, None] + np.arange(k)[None, :]]  # (cells with k segments, k)
-        ii, jj = np.triu_indices(k, 1)
-        I.append(grid[:, ii].ravel()); J.append(grid[:, jj].ravel())
-    if not I:
+    order = np.argsort(lo[:, 0], kind="stable")
+    lox, hix = lo[order, 0], hi[order, 0]
+    start = np.arange(1, n + 1)
+    cnt = np.maximum(np.searchsorted(lox, hix, side="right") - start, 0)
+    if not cnt.any():
         return np.zeros(0, int), np.zeros(0, int)
-    I, J = np.concatenate(I), np.concatenate(J)
-    lo_i, hi_i, lo_j, hi_j = lo[I], hi[I], lo[J], hi[J]
-    box = np.all((lo_j <= hi_i) & (hi_j >= lo_i), axis=1)
-    key = np.unique(I[box].astype(np.int64) * n + J[box])  # a pair may share two cells
-    return key // n, key % n
+    first = np.cumsum(cnt) - cnt
+    ii = np.repeat(np.arange(n), cnt)
+    jj = np.repeat(start - first, cnt) + np.arange(int(cnt.sum()))
+    I, J = order[ii], order[jj]
+    ok = (lo[J, 1] <= hi[I, 1]) & (hi[J, 1] >= lo[I, 1])
+    I, J = I[ok], J[ok]
+    return np.minimum(I, J), np.maximum(I, J)
 
 
 def count_by_part(points: np.ndarray, split: float) -> tuple[int, int]:
