@@ -24,3 +24,40 @@ def test_figure_eight_crossing_point_and_parts():
     assert_allclose(pts, [[2.0, 0.0]], atol=1e-6)
     assert count_by_part(pts, 1.5) == (1, 0)
     assert count_by_part(pts, 2.5) == (0, 1)
+
+
+def _brute_force(x, y):
+    """Every pair of non-adjacent segments of the closed polyline, tested
+    directly (O(n^2)): the crossing points, sorted."""
+    P = np.column_stack([np.r_[x, x[0]], np.r_[y, y[0]]])
+    n = len(P) - 1
+    out = []
+    for i in range(n):
+        for j in range(i + 2, n):
+            if i == 0 and j == n - 1:
+                continue
+            p, r, q, s = P[i], P[i + 1] - P[i], P[j], P[j + 1] - P[j]
+            rxs = r[0] * s[1] - r[1] * s[0]
+            if rxs == 0:
+                continue
+            t = ((q - p)[0] * s[1] - (q - p)[1] * s[0]) / rxs
+            u = ((q - p)[0] * r[1] - (q - p)[1] * r[0]) / rxs
+            if 0 <= t < 1 and 0 <= u < 1:
+                out.append(p + t * r)
+    return np.array(sorted(map(tuple, out))).reshape(-1, 2)
+
+
+def test_self_intersections_equal_brute_force_on_random_curves():
+    """The sweep-and-prune candidate search misses no crossing: random
+    closed curves (smooth loops with noise, spirals, zig-zags), compared
+    point by point with the direct O(n^2) test."""
+    rng = np.random.default_rng(7)
+    for k in range(60):
+        n = int(rng.integers(5, 120))
+        t = np.linspace(0, 2 * np.pi * rng.integers(1, 5), n, endpoint=False)
+        x = np.cos(t) * (1 + 0.3 * rng.standard_normal(n)) + rng.uniform(-0.2, 0.2) * t
+        y = np.sin(rng.integers(1, 4) * t) + 0.3 * rng.standard_normal(n)
+        got = np.array(sorted(map(tuple, self_intersections(x, y, scale=(1.0, 1.0))))).reshape(-1, 2)
+        want = _brute_force(x, y)
+        assert got.shape == want.shape, (k, got.shape, want.shape)
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
