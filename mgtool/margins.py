@@ -49,8 +49,7 @@ from .errors import MgtoolError, ModelError, ParameterError
 from .loading import mesh_partition
 from .reduce import cccoi_rm
 from .steady import _phase_table
-from .simulate import (OutputEvent, SolverOptions, frozen_equilibria, static_equilibrium, steady_simulator,
-                       steady_state)
+from .simulate import OutputEvent, SolverOptions, frozen_equilibria, steady_simulator, steady_state
 
 V_ZERO, V_EXT = "v_zero", "v_extremum"
 
