@@ -48,7 +48,6 @@ import numpy as np
 from .errors import MgtoolError, ModelError, ParameterError
 from .loading import mesh_partition
 from .reduce import cccoi_rm
-from .steady import _phase_table
 from .simulate import OutputEvent, SolverOptions, frozen_equilibria, steady_simulator, steady_state
 
 V_ZERO, V_EXT = "v_zero", "v_extremum"
@@ -466,7 +465,7 @@ class MarginAnalysis:
         stiffness of the chosen mesh) and O2 (double-pair, the highest):
         the static equilibria with that mesh stiffness frozen."""
         m = self.model
-        table = _phase_table(m, p)  # one compiled call: every mesh's phase stiffness
+        table = m.phase_table(p)  # one compiled call: every mesh's phase stiffness
         ks = table[self.mesh_index][1][:, 2]
         sets = []
         for k in (ks.min(), ks.max()):

@@ -929,6 +929,26 @@ class HybridModel:
         return TrainPeriod(cycles, seconds, section_mesh, n_sec, revs, True, too_long,
                            float(drift), "; ".join(notes))
 
+    def phase_table(self, p: ParameterSet):
+        """Numeric tooth count and phases of every mesh: ``[(teeth, [(start,
+        end, k_start, k_end), ...]), ...]`` (one compiled call, compiled once)."""
+        f = self.__dict__.get("_phase_table_fn")
+        if f is None:
+            ex = []
+            for m in self.meshes:
+                ex.append(ca.SX(m.teeth))
+                for ph in m.phases:
+                    ex += [ca.SX(ph.start), ca.SX(ph.end), ca.SX(ph.k_start), ca.SX(ph.k_end)]
+            f = self.__dict__["_phase_table_fn"] = ca.Function("phase_table", [self._p],
+                                                               [ca.vertcat(*ex) if ex else ca.SX(0, 1)])
+        v = np.array(f(p.vector())).ravel()
+        out, i = [], 0
+        for m in self.meshes:
+            n = len(m.phases)
+            out.append((v[i], v[i + 1:i + 1 + 4 * n].reshape(n, 4)))
+            i += 1 + 4 * n
+        return out
+
     def outputs_fn(self, names) -> ca.Function:
         """The compiled function of the named model outputs only (cached per
         tuple of names): reading one output costs that output, not all."""
@@ -1057,14 +1077,14 @@ class HybridModel:
         if not self.meshes:
             return d
         # tooth and phase from the mesh position; contact from the flank guards
+        table = self.phase_table(p)
         for _ in range(2):
             y = self.eval_outputs(t0, x0, p, d, w_ref, [f"{m.name}_position" for m in self.meshes])
             for j, m in enumerate(self.meshes):
                 pos = y[f"{m.name}_position"]
                 d[ND * j] += np.floor(pos)
                 pos -= np.floor(pos)
-                ends = [self.value(ph.end, p) for ph in m.phases]
-                d[ND * j + 1] = int(np.searchsorted(ends, pos, side="right"))
+                d[ND * j + 1] = int(np.searchsorted(table[j][1][:, 1], pos, side="right"))
                 g = self.eval_guards(t0, x0, p, d, w_ref)[0]
                 if g[4 * j + 2] > 0:
                     d[ND * j + 2] = DRIVE

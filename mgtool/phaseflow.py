@@ -28,7 +28,6 @@ import casadi as ca
 import numpy as np
 
 from .errors import SolverError
-from .simulate import _event
 
 #: output-grid sizes of the compiled phase integrators (one per size, lazily)
 DENSITY = 2.0
@@ -140,14 +139,13 @@ class PhaseFlow:
             log_outputs: bool = True):
         """:meth:`Simulator.run` up to the ``sections``-th Poincare section,
         phase by phase (same return value)."""
-        from .steady import _phase_table  # the numeric phase table (steady imports this module)
-        sim, m, o = self.sim, self.model, self.sim.opts
+        sim, m = self.sim, self.model
         nx, ng, ne = m.nx, sim.ng, sim.n_ev
         pv = np.asarray(p.vector(), float)
         x = np.asarray(x0, float).copy()
         d = np.asarray(d0, float).copy()
         t = float(t0)
-        teeth, table = _phase_table(m, p)[0]
+        teeth, table = m.phase_table(p)[0]
         pitch = 2 * math.pi / teeth
         ends = table[:, 1]
         self._ga = ga = m.ratios(p)[self.anchor]
@@ -208,32 +206,11 @@ class PhaseFlow:
             E, Ed = A[2 * ng:2 * ng + ne], A[2 * ng + ne:]
             win = sim._Window(sim, T, np.vstack([X, Q]), d, pv, w_ref)
             # the first mesh's own phase guards end the call; the others are located
-            best = None
-            if act:
-                arows = np.array([gi for gi, _, _, _ in act])
-                r, j, ta, tb, guess, _ = sim._brackets(T, G[arows], Gd[arows], [dr for _, dr, _, _ in act])
-                if masked and r.size:
-                    keep = ~((arows[r] == masked[0]) & (guess <= masked[1]))
-                    r, j, ta, tb, guess = r[keep], j[keep], ta[keep], tb[keep], guess[keep]
-                if r.size:
-                    te_all, Ye, ok = sim._locate(sim._f_g2, arows[r], win, G, Gd, j, ta, tb, guess)
-                    if ok.any():
-                        c = int(np.flatnonzero(ok)[np.argmin(te_all[ok])])
-                        best = (int(j[c]), float(te_all[c]), act[r[c]], Ye[:, c].copy())
+            best = sim._first_crossing(act, T, G, Gd, win, masked)
             t_stop = T[-1] if best is None else best[1]
             if log_outputs and ne:
-                if best is None:
-                    E = _crossed_at_end(E, Ed, sim.ev_dirs)
-                r, j, ta, tb, guess, sg = sim._brackets(T, E, Ed, sim.ev_dirs)
-                tb = np.minimum(tb, t_stop)
-                keep = (guess > t + 1e-15) & (ta < tb) & (guess <= t_stop)
-                r, j, ta, tb, guess, sg = r[keep], j[keep], ta[keep], tb[keep], guess[keep], sg[keep]
-                if r.size:
-                    tl, Yl, ok = sim._locate(sim._f_e2, r, win, E, Ed, j, ta, tb, guess)
-                    for c in np.flatnonzero(ok & (tl > t + 1e-15) & (tl <= t_stop)):
-                        events.append(_event(tl[c], sim.ev_kinds[r[c]], Yl[:nx, c], m.mode_name(d), sg[c]))
-                        if record:
-                            ts.append(float(tl[c])); xs.append(Yl[:nx, c].copy()); ds.append(d.copy())
+                sim._log_outputs(T, E if best is not None else _crossed_at_end(E, Ed, sim.ev_dirs), Ed, win,
+                                 t, t_stop, d, events, rec)
             if best is None:
                 k = len(T) - 1
                 te, xe, qe = float(T[-1]), X[:, -1].copy(), Q[:, -1]
@@ -249,19 +226,9 @@ class PhaseFlow:
             t, x = te, xe
             if entry is None:  # a piece of a long phase: no mode change
                 continue
-            if best is None:
-                xe = X[:, -1].copy()
             d_before = d
             d, masked = sim._switch(p, w_ref, te, xe, d, entry, events, rec)
-            ev_count += 1
-            if ev_count > o.max_events_per_period:
-                if te - ev_budget_t < 2 * pitch_time:
-                    raise SolverError(
-                        f"more than {o.max_events_per_period} mode changes within two mesh periods "
-                        f"(chattering contact near separation?); last event {entry[2]}. Try a larger "
-                        f"backlash, more mesh damping c_m, or raise max_events_per_period",
-                        t=te, mode=m.mode_name(d), state=xe)
-                ev_count, ev_budget_t = 0, te
+            ev_count, ev_budget_t = sim._count_change(ev_count, ev_budget_t, te, xe, d, entry, pitch_time)
             if d[0] != d_before[0]:
                 secs.append((te, xe.copy(), qsum.copy()))
                 qsum = np.zeros(self.nq)

@@ -500,37 +500,10 @@ class Simulator:
             G, Gd = A[i:i + ng], A[i + ng:i + 2 * ng]; i += 2 * ng
             E, Ed = A[i:i + ne], A[i + ne:i + 2 * ne]
             win = self._Window(self, T, np.vstack([X, Q]), d, pv, w_ref)
-            best = None
-            if act:
-                arows = [gi for gi, _, _, _ in act]
-                r, j, ta, tb, guess, _ = self._brackets(T, G[arows], Gd[arows], [dr for _, dr, _, _ in act])
-                if masked:
-                    keep = ~((np.asarray(arows)[r] == masked[0]) & (guess <= masked[1]))
-                    r, j, ta, tb, guess = r[keep], j[keep], ta[keep], tb[keep], guess[keep]
-                if r.size:
-                    te_all, Ye, ok = self._locate(self._f_g2, np.asarray(arows)[r], win, G, Gd, j, ta, tb, guess)
-                    if ok.any():
-                        c = int(np.flatnonzero(ok)[np.argmin(te_all[ok])])
-                        gi, direc, kind, nd = act[r[c]]
-                        best = (int(j[c]), float(te_all[c]), gi, direc, kind, nd, Ye[:, c].copy())
+            best = self._first_crossing(act, T, G, Gd, win, masked)
             t_stop = T[-1] if best is None else best[1]
             if log_outputs and ne:
-                r, j, ta, tb, guess, sg = self._brackets(T, E, Ed, self.ev_dirs)
-                # a window ignores a crossing within 1e-15 s after its start, so
-                # it keeps one within 1e-15 s after its end (a marker at the
-                # located mode change, late by round-off, is logged once)
-                t_keep = t_stop + 1e-15
-                tb = np.minimum(tb, t_keep)
-                keep = (guess > t + 1e-15) & (ta < tb) & (guess <= t_keep)
-                r, j, ta, tb, guess, sg = r[keep], j[keep], ta[keep], tb[keep], guess[keep], sg[keep]
-                if r.size:
-                    tl, Yl, ok = self._locate(self._f_e2, r, win, E, Ed, j, ta, tb, guess)
-                    late = tl > t_stop  # by round-off only: at the mode change itself
-                    tl = np.where(late, t_stop, tl)
-                    for c in np.flatnonzero(ok & (tl > t + 1e-15) & (tl <= t_stop)):
-                        events.append(_event(tl[c], self.ev_kinds[r[c]], Yl[:nx, c], m.mode_name(d), sg[c]))
-                        if record:
-                            ts.append(float(tl[c])); xs.append(Yl[:nx, c].copy()); ds.append(d.copy())
+                self._log_outputs(T, E, Ed, win, t, t_stop, d, events, (ts, xs, ds) if record else None)
             if best is None:
                 if record:
                     ts.extend(T[1:]); xs.extend(X[:, 1:].T); ds.extend([d.copy()] * (len(T) - 1))
@@ -538,7 +511,7 @@ class Simulator:
                 qsum += Q[:, -1]
                 continue
             # mode change at the located crossing
-            j, te, gi, direc, kind, nd, ye = best
+            j, te, entry, ye = best
             xe = ye[:nx].copy()
             qsum += ye[nx:]
             if record:
@@ -546,17 +519,8 @@ class Simulator:
                 ts.append(te); xs.append(xe.copy()); ds.append(d.copy())
             d_before = d  # the mode before this event (a cascade may pass through more)
             t, x = te, xe
-            d, masked = self._switch(p, w_ref, te, xe, d, (gi, direc, kind, nd), events,
-                                     (ts, xs, ds) if record else None)
-            ev_count += 1
-            if ev_count > o.max_events_per_period:
-                if te - ev_budget_t < 2 * pitch_time:
-                    raise SolverError(
-                        f"more than {o.max_events_per_period} mode changes within two mesh periods "
-                        f"(chattering contact near separation?); last event {kind}. Try a larger "
-                        f"backlash, more mesh damping c_m, or raise max_events_per_period",
-                        t=te, mode=m.mode_name(d), state=xe)
-                ev_count, ev_budget_t = 0, te
+            d, masked = self._switch(p, w_ref, te, xe, d, entry, events, (ts, xs, ds) if record else None)
+            ev_count, ev_budget_t = self._count_change(ev_count, ev_budget_t, te, xe, d, entry, pitch_time)
             if m.meshes and d[0] != d_before[0]:
                 secs.append((te, xe.copy(), qsum.copy()))
                 qsum = np.zeros(nq)
@@ -568,6 +532,63 @@ class Simulator:
         order = np.argsort(np.array(ts), kind="stable")  # output events were logged out of order
         events.sort(key=lambda e: e.t)
         return (np.array(ts)[order], np.array(xs)[order], np.array(ds)[order], events, secs)
+
+    def _first_crossing(self, act, T, G, Gd, win, masked):
+        """The earliest located crossing of the active guards ``act`` on a
+        window's grid (the flank ``masked`` just crossed excluded until its
+        time): ``(interval, time, entry, state and quadratures)``, or None."""
+        if not act:
+            return None
+        arows = np.array([gi for gi, _, _, _ in act])
+        r, j, ta, tb, guess, _ = self._brackets(T, G[arows], Gd[arows], [dr for _, dr, _, _ in act])
+        if masked and r.size:
+            keep = ~((arows[r] == masked[0]) & (guess <= masked[1]))
+            r, j, ta, tb, guess = r[keep], j[keep], ta[keep], tb[keep], guess[keep]
+        if not r.size:
+            return None
+        te, Ye, ok = self._locate(self._f_g2, arows[r], win, G, Gd, j, ta, tb, guess)
+        if not ok.any():
+            return None
+        c = int(np.flatnonzero(ok)[np.argmin(te[ok])])
+        return int(j[c]), float(te[c]), act[r[c]], Ye[:, c].copy()
+
+    def _log_outputs(self, T, E, Ed, win, t, t_stop, d, events, rec):
+        """Log the output events of a window in ``(t, t_stop]`` (mode ``d``),
+        their samples recorded in ``rec = (ts, xs, ds)`` unless None.  A
+        window ignores a crossing within 1e-15 s after its start, so it keeps
+        one within 1e-15 s after its end (a marker at a mode change, late by
+        round-off, is logged once)."""
+        nx = self.model.nx
+        r, j, ta, tb, guess, sg = self._brackets(T, E, Ed, self.ev_dirs)
+        t_keep = t_stop + 1e-15
+        tb = np.minimum(tb, t_keep)
+        keep = (guess > t + 1e-15) & (ta < tb) & (guess <= t_keep)
+        r, j, ta, tb, guess, sg = r[keep], j[keep], ta[keep], tb[keep], guess[keep], sg[keep]
+        if not r.size:
+            return
+        tl, Yl, ok = self._locate(self._f_e2, r, win, E, Ed, j, ta, tb, guess)
+        tl = np.minimum(tl, t_stop)  # late by round-off only: at the mode change itself
+        mode = self.model.mode_name(d)
+        for c in np.flatnonzero(ok & (tl > t + 1e-15)):
+            events.append(_event(tl[c], self.ev_kinds[r[c]], Yl[:nx, c], mode, sg[c]))
+            if rec is not None:
+                rec[0].append(float(tl[c])); rec[1].append(Yl[:nx, c].copy()); rec[2].append(d.copy())
+
+    def _count_change(self, count, since, te, xe, d, entry, pitch_time):
+        """Count a mode change against ``max_events_per_period``: more within
+        two mesh periods is chattering, a SolverError; returns the counter
+        and the time it counts from."""
+        o = self.opts
+        count += 1
+        if count <= o.max_events_per_period:
+            return count, since
+        if te - since < 2 * pitch_time:
+            raise SolverError(
+                f"more than {o.max_events_per_period} mode changes within two mesh periods "
+                f"(chattering contact near separation?); last event {entry[2]}. Try a larger "
+                f"backlash, more mesh damping c_m, or raise max_events_per_period",
+                t=te, mode=self.model.mode_name(d), state=xe)
+        return 0, te
 
     def _switch(self, p, w_ref, te, xe, d, entry, events, rec):
         """The mode change of the active-guard ``entry`` ``(guard, direction,

@@ -248,7 +248,7 @@ class SectionMap:
         g = coords.ratios
         # one cycle of the first mesh: its driving body turns one pitch, the
         # angle body turns that times the ratio of their speeds
-        pitch = 2 * math.pi / _phase_table(m, p)[0][0] * g[self.angle_body] / g[m.meshes[0].a]
+        pitch = 2 * math.pi / m.phase_table(p)[0][0] * g[self.angle_body] / g[m.meshes[0].a]
         ga = g[self.angle_body]
         tscale = pitch / abs(ga * w)
         x0 = coords.to_state(y, w)
@@ -378,26 +378,6 @@ def _section_map(sim: Simulator, cycles: int) -> SectionMap:
     return cache[cycles]
 
 
-def _phase_table(model, p: ParameterSet):
-    """Numeric tooth count and phases of every mesh: ``[(teeth, [(start, end,
-    k_start, k_end), ...]), ...]`` (one compiled CasADi call; cached)."""
-    f = model.__dict__.get("_phase_table_fn")
-    if f is None:
-        ex = []
-        for m in model.meshes:
-            ex.append(ca.SX(m.teeth))
-            for ph in m.phases:
-                ex += [ca.SX(ph.start), ca.SX(ph.end), ca.SX(ph.k_start), ca.SX(ph.k_end)]
-        f = model.__dict__["_phase_table_fn"] = ca.Function("phase_table", [model._p], [ca.vertcat(*ex)])
-    v = np.array(f(p.vector())).ravel()
-    out, i = [], 0
-    for m in model.meshes:
-        n = len(m.phases)
-        out.append((v[i], v[i + 1:i + 1 + 4 * n].reshape(n, 4)))
-        i += 1 + 4 * n
-    return out
-
-
 def linearised_jacobian(model, p: ParameterSet, w: float, coords: SectionCoordinates,
                         cycles: int = 1) -> np.ndarray:
     """Jacobian of the section map from the linearised stiffness phases.
@@ -411,7 +391,7 @@ def linearised_jacobian(model, p: ParameterSet, w: float, coords: SectionCoordin
     what the iterates show)."""
     nx = model.nx
     pv = p.vector()
-    table = _phase_table(model, p)
+    table = model.phase_table(p)
     ga = coords.ratios[coords.anchor]
     period = 2 * math.pi / table[0][0] / abs(ga * w)
     d = np.zeros(max(model.nd, 1))
@@ -600,20 +580,24 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
     evaluated loosely, and its orbit's Jacobian replaces ``J0`` if a mesh
     changes contact on it."""
     floor = coords.floor(options)
+
+    def measure(y, rt=None):
+        """Residual ``P(y) - y`` and its size scaled by the orbit's ranges."""
+        yk, _, X = smap(p, w, coords, y, rtol=rt)
+        r = yk - y
+        return r, _scaled(r, np.maximum(np.ptp(X @ coords.R.T, axis=0), floor))
+
     B = np.asarray(J0, float) - np.eye(len(y))
     hist = []
-    rt = _map_rtol(1.0, options) if rebuild_first else max(options.rtol, min(WARM_RTOL, LOOSE_RTOL))
+    rt = _map_rtol(1.0, options) if rebuild_first else max(options.rtol, WARM_RTOL)
     try:
-        yk, _, X = smap(p, w, coords, y, rtol=rt)
+        r, err = measure(y, rt)
     except SolverError as e:
         return _NewtonResult(y, B, math.inf, hist, False, f"the first map evaluation failed ({e})")
-    r = yk - y
     salted = False  # B built along an orbit that changes contact (with its saltations)
     if rebuild_first and smap.changes_contact(p, w):
         B = smap.jacobian(p, w, coords) - np.eye(len(y))
         salted = True
-    scale = np.maximum(np.ptp(X @ coords.R.T, axis=0), floor)
-    err = _scaled(r, scale)
     hist.append(err)
     rebuilt = False
     exact = rt <= options.rtol  # the last evaluation at the options' tolerance
@@ -622,11 +606,10 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
             # a loose evaluation already near tol (a start at or next to the
             # fixed point): measure it exactly here rather than step on noise
             try:
-                yk, _, X = smap(p, w, coords, y)
+                r, err = measure(y)
             except SolverError as e:
                 return _NewtonResult(y, B, err, hist, False, f"a map evaluation failed ({e})")
-            r = yk - y
-            err = hist[-1] = _scaled(r, np.maximum(np.ptp(X @ coords.R.T, axis=0), floor))
+            hist[-1] = err
             exact = True
             continue
         try:
@@ -644,12 +627,10 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
         lam = 1.0
         for _ in range(5):
             try:
-                yk2, _, X2 = smap(p, w, coords, y + lam * dy, rtol=rt)
+                r2, err2 = measure(y + lam * dy, rt)
             except SolverError:
                 lam *= 0.5
                 continue
-            r2 = yk2 - (y + lam * dy)
-            err2 = _scaled(r2, np.maximum(np.ptp(X2 @ coords.R.T, axis=0), floor))
             if err2 < max(2 * err, tol) or lam < 0.1:
                 break
             lam *= 0.5
@@ -660,9 +641,7 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
         # good Broyden update of B ~ dP/dy - I along the step taken
         if s @ s > 0:  # (a zero step: the start was the fixed point already)
             B = B + np.outer(r2 - r - B @ s, s) / (s @ s)
-        y, r = y + s, r2
-        scale = np.maximum(np.ptp(X2 @ coords.R.T, axis=0), floor)
-        err = _scaled(r, scale)
+        y, r, err = y + s, r2, err2
         hist.append(err)
         contact = smap.changes_contact(p, w)
         if (contact and not salted) or (err > 0.05 * hist[-2] and (not rebuilt or contact)):
@@ -842,7 +821,7 @@ def _analyse(model, p, w, sim, coords, y, ncyc, analyse_periods, tol, options, n
 
 def _mesh_period(model, p, w, coords):
     """Period (s) of one cycle of the first mesh at the reference speed."""
-    return 2 * math.pi / _phase_table(model, p)[0][0] / abs(coords.ratios[model.meshes[0].a] * w)
+    return 2 * math.pi / model.phase_table(p)[0][0] / abs(coords.ratios[model.meshes[0].a] * w)
 
 
 def _rigid_shift(coords, x0, x_end):
@@ -860,7 +839,7 @@ def _tooth_passes(model, p, w, run):
     """Tooth passes of every mesh over a run: ``theta_a / pitch`` at its end
     minus at its start, rounded (whole for a run of whole periods)."""
     ts, xs, ds = run[0], run[1], run[2]
-    table = _phase_table(model, p)
+    table = model.phase_table(p)
     names = [f"theta_{m.a}" for m in model.meshes]
     y0 = model.eval_outputs(ts[0], xs[0], p, ds[0], w, names)
     y1 = model.eval_outputs(ts[-1], xs[-1], p, ds[-1], w, names)

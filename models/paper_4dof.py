@@ -17,15 +17,14 @@ import math
 
 from mgtool.errors import ModelError
 from mgtool.model import Marker, MeshPhase, ModelBuilder, trapezoidal_stiffness
-from mgtool.motor import induction_torque, motor_law
+from mgtool.motor import MOTOR_PARAMETERS, induction_torque, motor_law
 from mgtool.params import Parameter, ParameterTable, less_equal
 
 NAME = "paper_4dof"
 #: The paper's mesh frequency (Sect. 4: f_m = 620.3 Hz, 2 f_m = 1240.6 Hz).
 PAPER_MESH_FREQUENCY = 620.3
 
-_MOTOR = dict(m_1=3.0, omega_s=157.08, U_phase=220.0, R_1=0.76942, R_2=0.39568,
-              X_1=2.2745, X_2=2.2745)
+_MOTOR = {q.name: q.default for q in MOTOR_PARAMETERS}
 _GEAR = dict(z_1=25.0, r_b1=46.98e-3, r_b2=56.38e-3)
 
 
@@ -64,13 +63,7 @@ PARAMETERS = (
     Parameter("r_b2", "m", 56.38e-3, **POS, description="base radius, driven gear"),
     Parameter("backlash", "m", 1e-4, lower=0.0, description="total backlash b (not in the paper)"),
     Parameter("gear_error", "m", 0.0, description="gear error e (not in the paper)"),
-    Parameter("m_1", "1", 3.0, lower=1.0, integer=True, description="motor phase number"),
-    Parameter("omega_s", "rad/s", 157.08, **POS, description="synchronous speed"),
-    Parameter("U_phase", "V", 220.0, **POS, description="phase voltage"),
-    Parameter("R_1", "ohm", 0.76942, lower=0.0, description="stator resistance"),
-    Parameter("R_2", "ohm", 0.39568, **POS, description="rotor resistance (stator side)"),
-    Parameter("X_1", "ohm", 2.2745, lower=0.0, description="stator leakage reactance"),
-    Parameter("X_2", "ohm", 2.2745, lower=0.0, description="rotor leakage reactance (stator side)"),
+    *MOTOR_PARAMETERS,  # m_1, omega_s, U_phase, R_1, R_2, X_1, X_2 of Eq. (4), Table 1
 )
 PARAMETERS = ParameterTable(PARAMETERS, [less_equal("k_min", "k_max")])  # Eq. (3): single <= double pair
 

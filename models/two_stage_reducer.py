@@ -32,7 +32,7 @@ import casadi as ca
 
 from mgtool.errors import ModelError
 from mgtool.model import ModelBuilder, trapezoidal_stiffness
-from mgtool.motor import motor_law
+from mgtool.motor import MOTOR_PARAMETERS, motor_law
 from mgtool.params import Parameter, ParameterTable, less_equal
 
 NAME = "two_stage_reducer"
@@ -79,13 +79,7 @@ COMMON = (
 #: the paper's induction motor (Table 1 and Eq. 4)
 MOTOR = (
     Parameter("J_m", "kg m^2", 0.0214, **POS, description="motor rotor inertia (paper, Table 1)"),
-    Parameter("m_1", "1", 3.0, lower=1.0, integer=True, description="motor phase number"),
-    Parameter("omega_s", "rad/s", 157.08, **POS, description="synchronous speed"),
-    Parameter("U_phase", "V", 220.0, **POS, description="phase voltage"),
-    Parameter("R_1", "ohm", 0.76942, **NONNEG, description="stator resistance"),
-    Parameter("R_2", "ohm", 0.39568, **POS, description="rotor resistance (stator side)"),
-    Parameter("X_1", "ohm", 2.2745, **NONNEG, description="stator leakage reactance"),
-    Parameter("X_2", "ohm", 2.2745, **NONNEG, description="rotor leakage reactance (stator side)"),
+    *MOTOR_PARAMETERS,  # m_1, omega_s, U_phase, R_1, R_2, X_1, X_2 of Eq. (4)
 )
 SPEED = (Parameter("Omega", "rad/s", 150.0, **POS, description="prescribed motor speed"),)
 
@@ -124,18 +118,14 @@ def build(drive: str = "motor", marker_position: float = 0.5):
     for nm, J in (("pinion1", "J_1"), ("wheel1", "J_2"), ("pinion2", "J_3"), ("wheel2", "J_4"),
                   ("load", "J_l")):
         b.body(nm, P[J])
-    b.shaft("input_shaft", "motor", "pinion1", P["k_s1"], P["c_s1"])
-    b.mesh("mesh1", "pinion1", "wheel1", base_radius(P, P["z_1"], "module_1"),
-           base_radius(P, P["z_2"], "module_1"), P["z_1"],
-           trapezoidal_stiffness(P["k_min_1"], P["k_max_1"], P["epsilon_1"],
-                                 marker_position=marker_position),
-           P["c_m1"], P["backlash_1"], 0.0, teeth_b=P["z_2"])
-    b.shaft("intermediate_shaft", "wheel1", "pinion2", P["k_s2"], P["c_s2"])
-    b.mesh("mesh2", "pinion2", "wheel2", base_radius(P, P["z_3"], "module_2"),
-           base_radius(P, P["z_4"], "module_2"), P["z_3"],
-           trapezoidal_stiffness(P["k_min_2"], P["k_max_2"], P["epsilon_2"],
-                                 marker_position=marker_position),
-           P["c_m2"], P["backlash_2"], 0.0, teeth_b=P["z_4"])
+    # stage k: shaft k into pinion k, mesh k with wheel k (then the output shaft)
+    for k, before in ((1, "motor"), (2, "wheel1")):
+        za, zb, mod = P[f"z_{2 * k - 1}"], P[f"z_{2 * k}"], f"module_{k}"
+        b.shaft(("input_shaft", "intermediate_shaft")[k - 1], before, f"pinion{k}", P[f"k_s{k}"], P[f"c_s{k}"])
+        b.mesh(f"mesh{k}", f"pinion{k}", f"wheel{k}", base_radius(P, za, mod), base_radius(P, zb, mod), za,
+               trapezoidal_stiffness(P[f"k_min_{k}"], P[f"k_max_{k}"], P[f"epsilon_{k}"],
+                                     marker_position=marker_position),
+               P[f"c_m{k}"], P[f"backlash_{k}"], 0.0, teeth_b=zb)
     b.shaft("output_shaft", "wheel2", "load", P["k_s3"], P["c_s3"])
     if drive == "motor":
         torque, stable, outputs = motor_law(P)
