@@ -22,6 +22,8 @@ Figures (the issue's targets in brackets):
 * warm steady state from a neighbour 1 % away (its section state and
   Jacobian) [<= 3];
 * ``MarginAnalysis(model).margins(p)``, cold [<= 8];
+* the post-processing of a sweep point on its steady state
+  (``tspdr.evaluate`` and ``SteadyState.summary``), in ms [<= 2 ms];
 * ``--sweep``: the 400-point sweep, steady + margins, 2 workers [<= 1000];
 * ``--critical``: the full Table 2 search (``mgtool critical``) [<= 250];
 * the run-in (``method="run_in"``) for comparison.
@@ -142,6 +144,16 @@ def main(argv=None):
     p = base.replace(J_l=3e-4)
     an.margins(p)
     figure("margins, cold, J_l = 3e-4", 3e-4, lambda: an.margins(p), 8)
+    # the post-processing of a sweep point on its steady state (margins,
+    # motion mode, force summary): the target is 2 ms, in seconds
+    from mgtool.tspdr import evaluate
+    post = []
+    for J in (3e-4, 7.5e-3):
+        pj = base.replace(J_l=J)
+        ssj = an.steady(pj)
+        reps = 20
+        t, _ = best_of(lambda: [(evaluate(an, pj, ss=ssj), ssj.summary()) for _ in range(reps)], args.repeat)
+        post.append((J, t / reps))
     # a two-stage reducer: its section is the train's period (30 cycles of mesh 1)
     m2 = load_model("two_stage_reducer")
     p2 = m2.default_params()
@@ -191,6 +203,10 @@ def main(argv=None):
         tt = "" if target is None else f"<= {target}"
         ok = "" if target is None else ("  met" if r <= target else "  NOT met")
         print(f"{name:62s} {t:9.4f} {r:14.1f} {tt:>7s}{ok}")
+    for J, t in post:
+        ok = "met" if t <= 2e-3 else "NOT met"
+        print(f"post-processing of a sweep point (margins, motion mode, summary), J_l = {J:g}: "
+              f"{1e3 * t:.2f} ms CPU (target <= 2 ms: {ok})")
 
 
 if __name__ == "__main__":

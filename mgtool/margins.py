@@ -46,6 +46,7 @@ import casadi as ca
 import numpy as np
 
 from .errors import MgtoolError, ModelError, ParameterError
+from .fastcall import fast
 from .loading import mesh_partition
 from .reduce import cccoi_rm
 from .simulate import OutputEvent, SolverOptions, frozen_equilibria, steady_simulator, steady_state
@@ -342,7 +343,7 @@ class MarginAnalysis:
             return Jr[:, 1:] @ X + Jr[:, :1] * t[None, :] + b0
         if D is None:
             D = np.column_stack([self._d_at(sol, ti) for ti in t])
-        return np.array(self.f_red.map(len(t))(t[None, :], X, sol.params.vector(), D, sol.w_ref))[:2]
+        return self.model.eval_mapped(self.f_red, t, X, sol.params.vector(), D, sol.w_ref)[:2]
 
     def _point(self, name, e, sol):
         y = self._reduced(e.t, np.asarray(e.x, float)[:, None], sol)[:, 0]
@@ -474,7 +475,7 @@ class MarginAnalysis:
                 stiff[j] = k if j == self.mesh_index else 0.5 * (ph[:, 2].min() + ph[:, 2].max())
             sets.append(stiff)
         eq = frozen_equilibria(m, p, w_ref, sets)
-        red = np.array(self.f_red.map(2)(0.0, np.column_stack([x for x, _ in eq]), p.vector(),
+        red = np.array(fast(m.mapped(self.f_red, 2), m)(0.0, np.column_stack([x for x, _ in eq]), p.vector(),
                                          np.column_stack([d for _, d in eq]), w_ref))
         return {"single": float(red[0, 0]), "double": float(red[0, 1])}
 

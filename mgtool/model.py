@@ -33,6 +33,7 @@ import casadi as ca
 import numpy as np
 
 from .errors import ModelError, ParameterError
+from .fastcall import fast
 from .params import Parameter, ParameterSet
 
 DRIVE, SEPARATED, BACK = 1, 0, -1
@@ -941,7 +942,7 @@ class HybridModel:
                     ex += [ca.SX(ph.start), ca.SX(ph.end), ca.SX(ph.k_start), ca.SX(ph.k_end)]
             f = self.__dict__["_phase_table_fn"] = ca.Function("phase_table", [self._p],
                                                                [ca.vertcat(*ex) if ex else ca.SX(0, 1)])
-        v = np.array(f(p.vector())).ravel()
+        v = fast(f, self)(p.vector()).ravel()
         out, i = [], 0
         for m in self.meshes:
             n = len(m.phases)
@@ -964,24 +965,37 @@ class HybridModel:
         """The named outputs at many states (columns of ``X``, modes ``D``
         one per column or one for all): rows in the order of ``names``.  One
         mapped call, the map compiled once per size class (4, 8, 16, ...)."""
+        return self.eval_mapped(self.outputs_fn(names), t, X, p.vector(), D, w_ref)
+
+    def mapped(self, fn: ca.Function, k: int) -> ca.Function:
+        """``fn`` mapped over ``k`` points, built once per function and size."""
+        cache = self.__dict__.setdefault("_maps", {})
+        key = (fn.name(), id(fn), int(k))
+        F = cache.get(key)
+        if F is None:
+            F = cache[key] = (fn, fn.map(int(k)))  # fn kept alive: its id stays its own
+        return F[1]
+
+    def eval_mapped(self, fn: ca.Function, t, X, *args) -> np.ndarray:
+        """``fn(t, x, *args)`` at many points (times ``t``, columns of ``X``;
+        an argument with one column per point is mapped along, any other is
+        shared) in one call, the map built once per size class (4, 8, 16,
+        ...): rows the outputs, one column per point (``c`` columns per
+        point for an output of ``c`` columns, such as a Jacobian)."""
         t = np.atleast_1d(np.asarray(t, float))
         k = len(t)
         size = 4
         while size < k:
             size *= 2
-        cache = self.__dict__.setdefault("_outputs_maps", {})
-        key = (tuple(names), size)
-        F = cache.get(key)
-        if F is None:
-            F = cache[key] = self.outputs_fn(names).map(size)
+        F = self.mapped(fn, size)
         X = np.asarray(X, float)
-        D = np.asarray(D, float)
+        args = [np.asarray(a, float) for a in args]
         if size > k:
             t = np.r_[t, np.full(size - k, t[-1])]
             X = np.column_stack([X, np.repeat(X[:, -1:], size - k, axis=1)])
-            if D.ndim == 2 and D.shape[1] == k:
-                D = np.column_stack([D, np.repeat(D[:, -1:], size - k, axis=1)])
-        return np.array(F(t[None, :], X, p.vector(), D, w_ref))[:, :k]
+            args = [np.column_stack([a, np.repeat(a[:, -1:], size - k, axis=1)])
+                    if a.ndim == 2 and a.shape[1] == k else a for a in args]
+        return fast(F, self)(t[None, :], X, *args)[:, :k * fn.size2_out(0)]
 
     def output_function(self, exprs: dict[str, ca.SX]) -> ca.Function:
         """Compile extra output expressions of the model's symbols."""
@@ -1001,7 +1015,7 @@ class HybridModel:
         hit = cache.get(id(expr))
         if hit is None or hit[0] is not expr:
             hit = cache[id(expr)] = (expr, ca.Function("value", [self._p], [ca.SX(expr)]))
-        return float(hit[1](p.vector()))
+        return float(fast(hit[1], self)(p.vector())[0, 0])
 
     def mesh_frequency(self, p: ParameterSet, w_ref: float, mesh: int = 0) -> float:
         """Tooth-pass frequency (Hz) of a mesh at reference speed ``w_ref``."""
@@ -1009,11 +1023,11 @@ class HybridModel:
         return self.value(m.teeth, p) * self.ratios(p)[m.a] * w_ref / (2 * np.pi)
 
     def ratios(self, p: ParameterSet) -> dict[str, float]:
-        v = np.array(self.f_ratio(p.vector())).ravel()
+        v = fast(self.f_ratio, self)(p.vector()).ravel()
         return {bd.name: float(v[i]) for i, bd in enumerate(self.bodies)}
 
     def inertias(self, p: ParameterSet) -> dict[str, float]:
-        v = np.array(self.f_inertia(p.vector())).ravel()
+        v = fast(self.f_inertia, self)(p.vector()).ravel()
         return {bd.name: float(v[i]) for i, bd in enumerate(self.bodies)}
 
     def mode_name(self, d) -> str:
@@ -1098,12 +1112,12 @@ class HybridModel:
         """The model outputs (all, or ``names``) at one state."""
         if names is not None:
             names = tuple(names)
-            v = np.array(self.outputs_fn(names)(t, x, p.vector(), d, w_ref)).ravel()
+            v = fast(self.outputs_fn(names), self)(t, x, p.vector(), d, w_ref).ravel()
             return dict(zip(names, v))
-        v = np.array(self.f_out(t, x, p.vector(), d, w_ref)).ravel()
+        v = fast(self.f_out, self)(t, x, p.vector(), d, w_ref).ravel()
         return dict(zip(self.output_names, v))
 
     def eval_guards(self, t, x, p, d, w_ref):
-        v = np.array(self.f_guard(t, x, p.vector(), d, w_ref)).ravel()
+        v = fast(self.f_guard, self)(t, x, p.vector(), d, w_ref).ravel()
         ng = v.size // 2
         return v[:ng], v[ng:]

@@ -53,6 +53,7 @@ import casadi as ca
 import numpy as np
 
 from .errors import ModelError, OperatingPointError
+from .fastcall import fast
 from .params import Parameter, ParameterTable, as_params
 
 __all__ = ["MOTOR_PARAMETERS", "MotorLaw", "induction_motor", "add_induction_motor",
@@ -141,19 +142,20 @@ def operating_speed(model, p) -> float:
     """
     p = as_params(model, p)
     b = model.builder
-    pv = ca.DM(p.vector())
+    pv = np.asarray(p.vector(), float)
     if b.reference_speed is not None:
         return model.value(b.reference_speed, p)
     w, R, Rf, ranges = _torque_balance(model)
     lo, hi = -math.inf, math.inf
     if ranges is not None:
-        v = np.array(ranges(pv)).ravel()
+        v = fast(ranges, model)(pv).ravel()
         for a, c in zip(v[0::2], v[1::2]):
             lo, hi = max(lo, min(a, c)), min(hi, max(a, c))
     if not math.isfinite(lo) or not math.isfinite(hi):
         raise OperatingPointError(
             f"model {model.name!r} declares no stable drive speed range; cannot find an operating point")
-    r = lambda v: float(Rf(v, pv))
+    Rb = fast(Rf, model)
+    r = lambda v: float(Rb(v, pv)[0, 0])
     r_lo, r_hi = r(lo), r(hi)
     if r_lo * r_hi > 0:
         # report the load against what the drive can deliver on its stable branch

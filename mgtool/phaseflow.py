@@ -28,6 +28,7 @@ import casadi as ca
 import numpy as np
 
 from .errors import SolverError
+from .fastcall import fast
 
 #: output-grid sizes of the compiled phase integrators (one per size, lazily)
 DENSITY = 2.0
@@ -92,11 +93,11 @@ class PhaseFlow:
         """States, times and quadratures (since the call's start) on the
         call's grid of ``n + 1`` points in ``s``."""
         sim, ia, nx = self.sim, self.ia, self.model.nx
-        F = self._integrator(n)
+        F = fast(self._integrator(n), self)
         z0 = np.r_[x / self.scale, np.zeros(self.nq)]
         sim.calls += 1
         try:
-            r = F(x0=z0, p=np.r_[pv, d, w, s0, span, qscale])
+            r = F.call(x0=z0, p=np.r_[pv, d, w, s0, span, qscale])
         except RuntimeError as e:
             raise SolverError(
                 f"{sim.opts.method.upper()} failed integrating stiffness phase from t = {t:.9g} s "
@@ -104,7 +105,7 @@ class PhaseFlow:
                 f"Try a looser rtol/atol, a smaller angle_scale/rate_scale, or check the parameters",
                 t=t, mode=self.model.mode_name(d), state=x) from e
         sim.steps += int(F.stats().get("nsteps", 0))
-        Z = np.array(r["xf"])
+        Z = r["xf"]
         X = np.column_stack([x, Z[:nx] * self.scale[:, None]])
         T = np.r_[t, (s0 + span * self._grid(n)[1:] - X[ia, 1:]) / (self._ga * w)]
         Q = np.column_stack([np.zeros(self.nq), Z[nx:] * qscale[:, None]])
@@ -124,7 +125,7 @@ class PhaseFlow:
             dd = np.array(d, float)
             for j, mj in enumerate(m.meshes):  # every mesh in its phase ph (its ramps too)
                 dd[ND * j + 1] = min(ph, len(mj.phases) - 1)
-            q = np.maximum(q, np.abs(np.array(self.sim._f_quad(t, x, pv, dd, w)).ravel()))
+            q = np.maximum(q, np.abs(fast(self.sim._f_quad, self)(t, x, pv, dd, w).ravel()))
         qs = 1e3 * q * period
         # an integrand that is zero here gets the largest scale: out of the test
         return np.where(qs > 0, qs, np.max(qs) if np.max(qs) > 0 else 1.0)
@@ -159,7 +160,7 @@ class PhaseFlow:
         qsum = np.zeros(self.nq)
         while n_sec < sections:
             s = x[self.ia] + ga * w_ref * t
-            om = float(self._omega(t, x, pv, d, w_ref))
+            om = float(fast(self._omega, self)(t, x, pv, d, w_ref)[0, 0])
             if not om > 0:
                 raise SolverError(f"the driving body {self.anchor!r} of the first mesh turns backwards "
                                   f"(speed {om:.4g} rad/s): its angle cannot be the independent variable",
@@ -187,7 +188,7 @@ class PhaseFlow:
                     tau = -a0 / a1
                     if gi % 4 >= 2:  # a flank
                         if gdd is None:
-                            gdd = np.array(sim._f_g2(t, x, pv, d, w_ref)).ravel()
+                            gdd = fast(sim._f_g2, self)(t, x, pv, d, w_ref).ravel()
                         a2 = direc * gdd[gi]
                         disc = a1 * a1 - 2 * a2 * a0
                         if a2 < 0 and disc < 0:

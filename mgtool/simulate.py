@@ -31,6 +31,7 @@ import casadi as ca
 import numpy as np
 
 from .errors import SolverError, MgtoolError
+from .fastcall import fast
 from .model import BACK, DRIVE, ND
 from .motor import operating_speed
 from .params import ParameterSet
@@ -249,9 +250,9 @@ class Simulator:
     # -------------------------------------------------------------- basics
     def _integrate(self, x, t0, h, d, p, w, quadratures=True):
         self.calls += 1
-        F = self._F_grid if quadratures else self._F_grid_noq
+        F = fast(self._F_grid if quadratures else self._F_grid_noq, self)
         try:
-            r = F(x0=x / self.scale, p=np.r_[p, d, w, t0, h])
+            r = F.call(x0=x / self.scale, p=np.r_[p, d, w, t0, h])
         except RuntimeError as e:
             raise SolverError(
                 f"{self.opts.method.upper()} failed integrating from t = {t0:.9g} s over {h:.3g} s "
@@ -259,10 +260,10 @@ class Simulator:
                 f"Try a looser rtol/atol, a smaller angle_scale/rate_scale, or check the parameters",
                 t=t0, mode=self.model.mode_name(d), state=x) from e
         self.steps += int(F.stats().get("nsteps", 0))
-        X = np.column_stack([x, np.array(r["xf"]) * self.scale[:, None]])
+        X = np.column_stack([x, r["xf"] * self.scale[:, None]])
         nq = len(self.quad_names)
         if nq and quadratures:
-            Q = np.column_stack([np.zeros(nq), np.array(r["qf"])])
+            Q = np.column_stack([np.zeros(nq), r["qf"]])
         else:
             Q = np.zeros((nq, X.shape[1]))
         return X, Q
@@ -285,7 +286,7 @@ class Simulator:
         if size > k:
             t = np.r_[t, np.full(size - k, t[-1])]
             X = np.column_stack([X, np.repeat(X[:, -1:], size - k, axis=1)])
-        return np.array(F(t[None, :], X, p, d, w))[:, :k]
+        return fast(F, self)(t[None, :], X, p, d, w)[:, :k]
 
     class _Window:
         """Grid data of one window and its quintic Hermite interpolant.
@@ -495,7 +496,7 @@ class Simulator:
                     h = min(h, -g0[gi] / gd0[gi] * 1.02 + 0.5 * spacing)
             X, Q = self._integrate(x, t, h, d, pv, w_ref, quadratures)
             T = t + h * self._tau
-            A = np.array(self._f_grid(T[None, :], X, pv, d, w_ref))
+            A = fast(self._f_grid, self)(T[None, :], X, pv, d, w_ref)
             i = 0
             G, Gd = A[i:i + ng], A[i + ng:i + 2 * ng]; i += 2 * ng
             E, Ed = A[i:i + ne], A[i + ne:i + 2 * ne]
@@ -628,7 +629,7 @@ class Simulator:
         of the linearised flow at the start (overdamped modes do not count)."""
         o = self.opts
         spacing = pitch_time / o.points_per_period if self.model.meshes else math.inf
-        lam = np.linalg.eigvals(np.array(self.model.f_jac(t, x, pv, d, w_ref)))
+        lam = np.linalg.eigvals(fast(self.model.f_jac, self.model)(t, x, pv, d, w_ref))
         w_osc = np.max(np.abs(lam.imag)) if lam.size else 0.0
         if w_osc > 0:
             spacing = min(spacing, 2 * math.pi / w_osc / o.points_per_oscillation)
@@ -676,10 +677,10 @@ def static_equilibrium(model, p: ParameterSet, w_ref: float, t0: float = 0.0,
             return xx
 
         def acc(q):
-            return np.array(model.f_ode(t0, full(q), pv, d, w_ref)).ravel()[n:][unknown]
+            return fast(model.f_ode, model)(t0, full(q), pv, d, w_ref).ravel()[n:][unknown]
 
         def jac(q):
-            return np.array(model.f_jac(t0, full(q), pv, d, w_ref))[n:, :][unknown][:, unknown]
+            return fast(model.f_jac, model)(t0, full(q), pv, d, w_ref)[n:, :][unknown][:, unknown]
 
         q = np.zeros(len(unknown))
         # scale of the accelerations: the unbalanced ones at zero twist
@@ -739,10 +740,10 @@ def frozen_equilibria(model, p: ParameterSet, w_ref: float, stiffness, t0: float
     D[2::ND, :] = DRIVE
     D[3::ND, :] = S.T
     X = np.zeros((nx, K))
-    F_acc, F_jac = model.f_ode.map(K), model.f_jac.map(K)
+    F_acc, F_jac = fast(model.mapped(model.f_ode, K), model), fast(model.mapped(model.f_jac, K), model)
 
     def acc(X):
-        return np.array(F_acc(t0, X, pv, D, w_ref))[n:][unknown]
+        return F_acc(t0, X, pv, D, w_ref)[n:][unknown]
 
     r = acc(X)
     scale = np.maximum(np.max(np.abs(r), axis=0), 1e-300) if unknown else np.ones(K)
@@ -750,12 +751,12 @@ def frozen_equilibria(model, p: ParameterSet, w_ref: float, stiffness, t0: float
     for _ in range(30):
         if done.all():
             break
-        J = np.array(F_jac(t0, X, pv, D, w_ref)).reshape(nx, K, nx)
+        J = F_jac(t0, X, pv, D, w_ref).reshape(nx, K, nx)
         for k in np.flatnonzero(~done):
             X[unknown, k] -= np.linalg.solve(J[n:, k, :][unknown][:, unknown], r[:, k])
         r = acc(X)
         done = np.max(np.abs(r), axis=0) < 1e-13 * scale
-    G = np.array(model.f_guard.map(K)(t0, X, pv, D, w_ref))[:model._guards.shape[0]]
+    G = fast(model.mapped(model.f_guard, K), model)(t0, X, pv, D, w_ref)[:model._guards.shape[0]]
     out = []
     for k in range(K):
         if done[k] and np.all(G[2::4, k] > 0):  # every drive flank loaded

@@ -50,6 +50,7 @@ from typing import Sequence
 import casadi as ca
 import numpy as np
 
+from .fastcall import fast
 from .errors import MgtoolError, SolverError
 from .model import DRIVE, BACK, SEPARATED, ND
 from .motor import operating_speed
@@ -260,14 +261,14 @@ class SectionMap:
         span = self.cycles * pitch
         self.calls += 1
         try:
-            F = self._F if rtol is None or rtol <= self.opts.rtol else self._integrator(rtol)
-            r = F(x0=z0, p=np.r_[p.vector(), w, tscale, span])
+            F = fast(self._F if rtol is None or rtol <= self.opts.rtol else self._integrator(rtol), self)
+            r = F.call(x0=z0, p=np.r_[p.vector(), w, tscale, span])
         except RuntimeError as e:
             raise SolverError(f"{self.opts.method.upper()} failed on the mode-free section map "
                               f"({str(e).splitlines()[-1][:160]})", t=0.0, mode="mode-free",
                               state=x0) from e
         self.steps += int(F.stats().get("nsteps", 0))
-        Z = np.column_stack([z0, np.array(r["xf"])]).T
+        Z = np.column_stack([z0, r["xf"]]).T
         nx = m.nx
         if self.free_anchor:
             T = Z[:, self.ia] * tscale
@@ -283,7 +284,7 @@ class SectionMap:
         """The discrete state (from the state) at the last orbit's samples, ``(nd, N)``."""
         T, X = self.last
         if getattr(self, "_modes_of", None) is not self.last:
-            self._D = np.array(self.f_mode.map(len(T))(T[None, :], X.T, p.vector(), w))
+            self._D = self.model.eval_mapped(self.f_mode, T, X.T, p.vector(), w)
             self._modes_of = self.last
         return self._D
 
@@ -350,7 +351,7 @@ class SectionMap:
         E = {}
         if tq:
             K = len(tq)
-            A = np.array(m.f_jac.map(K)(np.array(tq)[None, :], np.array(xq).T, pv, np.array(dq).T, w))
+            A = m.eval_mapped(m.f_jac, np.array(tq), np.array(xq).T, pv, np.array(dq).T, w)
             A = A.reshape(nx, K, nx).transpose(1, 0, 2)
             Ex = _expm_batch(A, np.array(hq))
             for i, e in zip(owner, Ex):
@@ -361,9 +362,9 @@ class SectionMap:
                 M = E[i] @ M
             if jump is not None:
                 tc, xc, d0, da, gi = jump
-                fm = np.array(m.f_ode(tc, xc, pv, d0, w)).ravel()
-                fp = np.array(m.f_ode(tc, xc, pv, da, w)).ravel()
-                n = np.array(m.f_guard_jac(tc, xc, pv, d0, w))[gi]
+                fm = fast(m.f_ode, m)(tc, xc, pv, d0, w).ravel()
+                fp = fast(m.f_ode, m)(tc, xc, pv, da, w).ravel()
+                n = fast(m.f_guard_jac, m)(tc, xc, pv, d0, w)[gi]
                 gdot = float(m.eval_guards(tc, xc, p, d0, w)[1][gi])
                 if abs(gdot) > 0:
                     M = (np.eye(nx) + np.outer(fp - fm, n) / gdot) @ M
@@ -407,7 +408,7 @@ def linearised_jacobian(model, p: ParameterSet, w: float, coords: SectionCoordin
             d[3] = k0 + (k1 - k0) * (q + 0.5) / pieces
             ds.append(d.copy()); hs.append(dur / pieces)
     K = len(ds)
-    A = np.array(model.f_jac.map(K)(0.0, x, pv, np.array(ds).T, w)).reshape(nx, K, nx).transpose(1, 0, 2)
+    A = fast(model.mapped(model.f_jac, K), model)(0.0, x, pv, np.array(ds).T, w).reshape(nx, K, nx).transpose(1, 0, 2)
     M = np.eye(nx)
     for e in _expm_batch(A, np.array(hs)):
         M = e @ M
