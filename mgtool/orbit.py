@@ -48,6 +48,22 @@ def self_intersections(x: np.ndarray, y: np.ndarray, closed: bool = True, scale=
     return np.column_stack([pt[:, 0] * sx, pt[:, 1] * sy]).reshape(-1, 2)
 
 
+def closed_period(t: np.ndarray, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """One period ``t[0] .. t[-1]`` of a periodic orbit closed exactly: the
+    gap between its end and its start (the section mismatch, within the
+    steady-state tolerance) spread linearly over the period.  Without it the
+    last segment ends a mismatch away from the first point and may cross
+    the first segment there: a crossing of the gap, not of the orbit (seen
+    at J_l = 1.1e-3 with a mismatch of 7e-7: one spurious crossing at the
+    section point)."""
+    t = np.asarray(t, float)
+    x = np.asarray(x, float); y = np.asarray(y, float)
+    if len(t) < 2 or not t[-1] > t[0]:
+        return x, y
+    f = (t - t[0]) / (t[-1] - t[0])
+    return x - f * (x[-1] - x[0]), y - f * (y[-1] - y[0])
+
+
 def _candidate_pairs(a, b):
     """Pairs ``i < j`` of segments whose bounding boxes overlap, by sweep
     and prune: the segments sorted by their left end, each paired with the

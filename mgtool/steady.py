@@ -297,78 +297,132 @@ class SectionMap:
         """Jacobian of the map from the linearised flow along the last
         evaluated orbit.
 
-        The orbit's samples are grouped into runs of one mode (tooth,
-        stiffness phase, contact of every mesh, from the state); each run
-        contributes ``expm(A dt)`` with ``A`` the exact Jacobian at its middle
-        (a stiffness ramp in three pieces), and each contact change the
-        saltation matrix ``I + (f+ - f-) n^T / (dg/dt)`` of its flank guard
-        ``g`` (the damper force jumps there), at the crossing interpolated
-        between the samples.  So tooth separation enters with the durations
-        and jumps it has on that orbit."""
+        Each sample interval contributes ``expm(A dt)`` with ``A`` the exact
+        Jacobian at its middle (the mean of its end states); an interval
+        where the mode changes (tooth, stiffness phase or contact of one
+        mesh, from the state) is cut at the crossing of that change's guard
+        (interpolated between the samples), and the saltation matrix
+        ``I + (f+ - f-) n^T / (dg/dt)`` of the guard ``g`` enters there (the
+        damper force jumps at a contact change; a stiffness step jumps too;
+        a continuous change gives the identity).  So tooth separation enters
+        with the durations and jumps it has on that orbit."""
         m = self.model
         T, X = self.last
         pv = p.vector()
         D = self._modes(p, w)
         nx = m.nx
-        # cut points: sample index i where the mode of i differs from that of i+1
-        change = np.flatnonzero(np.any(D[:, 1:] != D[:, :-1], axis=0))
-        # each piece: (t_start, x_start, t_end, x_end, mode); a contact change is
-        # placed at its flank's crossing, a phase change at the later sample
-        pieces, jumps = [], []
-        t_a, x_a, i_a = T[0], X[0], 0
-        for i in change:
+        # pieces (t_a, x_a, t_b, x_b, mode): the sample intervals, cut where
+        # the mode changes; jumps[i] the change at the end of piece i, if any
+        # a mode whose stiffness is constant (no ramp of any mesh): its run of
+        # samples is one piece; on a ramp each sample interval is one
+        table = m.phase_table(p)
+
+        def steady_stiffness(d):
+            return all(ph[int(d[ND * j + 1]), 2] == ph[int(d[ND * j + 1]), 3] for j, (_, ph) in enumerate(table))
+
+        tq, xq, dq, hq = [], [], [], []
+        seq = []  # in time order: a piece (its index in the batch) or a saltation matrix
+        run = None  # an open piece (t_a, x_a, mode) of constant stiffness
+
+        def piece(ta, xa, tb, xb, d):
+            if tb > ta:
+                seq.append(len(tq))
+                tq.append(0.5 * (ta + tb)); xq.append(0.5 * (xa + xb)); dq.append(d); hq.append(tb - ta)
+
+        for i in range(len(T) - 1):
             d0, d1 = D[:, i], D[:, i + 1]
-            ct = np.flatnonzero(d0[2::ND] != d1[2::ND])
-            tc, xc = T[i + 1], X[i + 1]
-            jump = None
-            if ct.size == 1:
-                j = int(ct[0])
-                gi = 4 * j + (2 if DRIVE in (d0[ND * j + 2], d1[ND * j + 2]) else 3)
-                g0 = float(m.eval_guards(T[i], X[i], p, d0, w)[0][gi])
-                g1 = float(m.eval_guards(T[i + 1], X[i + 1], p, d0, w)[0][gi])
-                frac = g0 / (g0 - g1) if g0 != g1 else 0.5
-                frac = min(max(frac, 0.0), 1.0)
-                tc, xc = T[i] + frac * (T[i + 1] - T[i]), X[i] + frac * (X[i + 1] - X[i])
-                da = d0.copy(); da[ND * j + 2] = d1[ND * j + 2]
-                jump = (tc, xc, d0, da, gi)
-            pieces.append((t_a, x_a, tc, xc, D[:, i_a]))
-            jumps.append(jump)
-            t_a, x_a, i_a = tc, xc, i + 1
-        pieces.append((t_a, x_a, T[-1], X[-1], D[:, i_a]))
-        jumps.append(None)
-        # every piece's matrix exponentials in one mapped Jacobian call and one
-        # batched eigendecomposition
-        tq, xq, dq, hq, owner = [], [], [], [], []
-        for i, (ta, xa, tb, xb, d) in enumerate(pieces):
-            dur = tb - ta
-            if dur > 0:
-                ph = m.meshes[0].phases[int(d[1])] if m.meshes else None
-                k = 3 if ph is not None and ph.name.startswith("ramp") else 1
-                for q in range(k):
-                    f = (q + 0.5) / k
-                    tq.append(ta + f * dur); xq.append(xa + f * (xb - xa)); dq.append(d)
-                    hq.append(dur / k); owner.append(i)
-        E = {}
+            same = np.array_equal(d0, d1)
+            if same:
+                ends, jump = [(T[i], X[i], T[i + 1], X[i + 1], d0)], None
+            else:
+                tc, xc, jump = self._crossing(p, w, T, X, i, d0, d1)
+                ends = [(T[i], X[i], tc, xc, d0), (tc, xc, T[i + 1], X[i + 1], d1)]
+            for k, (ta, xa, tb, xb, d) in enumerate(ends):
+                if k == 1:
+                    if run is not None:
+                        piece(run[0], run[1], ta, xa, run[2]); run = None
+                    if jump is not None:
+                        seq.append(jump)
+                if steady_stiffness(d):
+                    if run is None:
+                        run = (ta, xa, d)
+                else:
+                    if run is not None:
+                        piece(run[0], run[1], ta, xa, run[2]); run = None
+                    piece(ta, xa, tb, xb, d)
+        if run is not None:
+            piece(run[0], run[1], T[-1], X[-1], run[2])
+        M = np.eye(nx)
         if tq:
             K = len(tq)
             A = m.eval_mapped(m.f_jac, np.array(tq), np.array(xq).T, pv, np.array(dq).T, w)
-            A = A.reshape(nx, K, nx).transpose(1, 0, 2)
-            Ex = _expm_batch(A, np.array(hq))
-            for i, e in zip(owner, Ex):
-                E[i] = e @ E[i] if i in E else e
-        M = np.eye(nx)
-        for i, jump in enumerate(jumps):
-            if i in E:
-                M = E[i] @ M
-            if jump is not None:
-                tc, xc, d0, da, gi = jump
-                fm = fast(m.f_ode, m)(tc, xc, pv, d0, w).ravel()
-                fp = fast(m.f_ode, m)(tc, xc, pv, da, w).ravel()
-                n = fast(m.f_guard_jac, m)(tc, xc, pv, d0, w)[gi]
-                gdot = float(m.eval_guards(tc, xc, p, d0, w)[1][gi])
-                if abs(gdot) > 0:
-                    M = (np.eye(nx) + np.outer(fp - fm, n) / gdot) @ M
+            Ex = _expm_batch(A.reshape(nx, K, nx).transpose(1, 0, 2), np.array(hq))
+            for op in seq:
+                M = (Ex[op] if isinstance(op, int) else op) @ M
         return coords.R @ M @ coords.E
+
+    def _crossing(self, p, w, T, X, i, d0, d1):
+        """Where the mode changes from ``d0`` (sample ``i``) to ``d1``
+        (sample ``i + 1``): ``(t, x, saltation matrix or None)``.  A change of
+        one mesh's tooth/stiffness phase or contact is placed at the linear
+        interpolation of its guard (phase end or start, drive or back flank)
+        between the samples; several changes at once at the later sample."""
+        m = self.model
+        diff = np.flatnonzero(d0 != d1)
+        meshes = set(int(k) // ND for k in diff)
+        if len(meshes) != 1:
+            return T[i + 1], X[i + 1], None
+        j = meshes.pop()
+        c0, c1 = d0[ND * j + 2], d1[ND * j + 2]
+        if c0 != c1:
+            gi = 4 * j + (2 if DRIVE in (c0, c1) else 3)
+        else:  # tooth or phase: forward across the phase end, backward across its start
+            fwd = (d1[ND * j], d1[ND * j + 1]) > (d0[ND * j], d0[ND * j + 1])
+            gi = 4 * j + (0 if fwd else 1)
+        # the guard's cubic Hermite between the samples (values and rates)
+        pv = p.vector()
+        G = fast(m.mapped(m.f_guard, 2), m)(np.array([T[i], T[i + 1]])[None, :], np.column_stack([X[i], X[i + 1]]),
+                                            pv, d0, w)
+        ng = G.shape[0] // 2
+        h = T[i + 1] - T[i]
+        g0, g1, r0, r1 = G[gi, 0], G[gi, 1], G[ng + gi, 0] * h, G[ng + gi, 1] * h
+        frac = _cubic_root(g0, g1, r0, r1)
+        F = fast(m.mapped(m.f_ode, 2), m)(np.array([T[i], T[i + 1]])[None, :], np.column_stack([X[i], X[i + 1]]),
+                                          pv, d0, w) * h
+        b = (1 - 3 * frac ** 2 + 2 * frac ** 3, frac - 2 * frac ** 2 + frac ** 3,
+             3 * frac ** 2 - 2 * frac ** 3, -frac ** 2 + frac ** 3)
+        tc = T[i] + frac * h
+        xc = b[0] * X[i] + b[1] * F[:, 0] + b[2] * X[i + 1] + b[3] * F[:, 1]
+        fm = fast(m.f_ode, m)(tc, xc, pv, d0, w).ravel()
+        fp = fast(m.f_ode, m)(tc, xc, pv, d1, w).ravel()
+        if np.array_equal(fm, fp):
+            return tc, xc, None
+        n = fast(m.f_guard_jac, m)(tc, xc, pv, d0, w)[gi]
+        gdot = float(m.eval_guards(tc, xc, p, d0, w)[1][gi])
+        if not abs(gdot) > 0:
+            return tc, xc, None
+        return tc, xc, np.eye(m.nx) + np.outer(fp - fm, n) / gdot
+
+
+def _cubic_root(g0, g1, r0, r1) -> float:
+    """The root in [0, 1] of the cubic Hermite with values ``g0, g1`` and
+    slopes ``r0, r1`` (per unit interval) at its ends, nearest to the linear
+    interpolation's (Newton from it; that one where Newton fails)."""
+    lin = min(max(g0 / (g0 - g1) if g0 != g1 else 0.5, 0.0), 1.0)
+    c = (g0, r0, -3 * g0 - 2 * r0 + 3 * g1 - r1, 2 * g0 + r0 - 2 * g1 + r1)
+    s = lin
+    for _ in range(20):
+        v = c[0] + s * (c[1] + s * (c[2] + s * c[3]))
+        dv = c[1] + s * (2 * c[2] + s * 3 * c[3])
+        if dv == 0:
+            return lin
+        step = v / dv
+        s -= step
+        if not 0.0 <= s <= 1.0:
+            return lin
+        if abs(step) < 1e-14:
+            return s
+    return lin
 
 
 def _section_map(sim: Simulator, cycles: int) -> SectionMap:
@@ -579,7 +633,8 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
     contraction measured so far predicts a residual above ``LOOSE_BELOW``.
     ``rebuild_first`` (a cold start, far from the orbit): the first map is
     evaluated loosely, and its orbit's Jacobian replaces ``J0`` if a mesh
-    changes contact on it."""
+    changes contact on it; for a warm start (``J0`` a neighbour's) the
+    first orbit's Jacobian replaces it always."""
     floor = coords.floor(options)
 
     def measure(y, rt=None):
@@ -596,9 +651,15 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
     except SolverError as e:
         return _NewtonResult(y, B, math.inf, hist, False, f"the first map evaluation failed ({e})")
     salted = False  # B built along an orbit that changes contact (with its saltations)
-    if rebuild_first and smap.changes_contact(p, w):
+    # the first orbit's own matrix (its mode runs and flank saltations): for a
+    # warm start always (measured on the 400-point sweep with the secant
+    # predictor: 1095 -> 976 map evaluations; the orbit's matrix contracts
+    # 1e-4..2e-3 at the fixed point, a neighbour's 2e-4..6e-2); for a cold
+    # start only where a mesh changes contact (along the first orbit from the
+    # static equilibrium the linearised phases do better otherwise)
+    if not rebuild_first or smap.changes_contact(p, w):
         B = smap.jacobian(p, w, coords) - np.eye(len(y))
-        salted = True
+        salted = smap.changes_contact(p, w)
     hist.append(err)
     rebuilt = False
     exact = rt <= options.rtol  # the last evaluation at the options' tolerance

@@ -20,7 +20,7 @@ import numpy as np
 from .errors import MgtoolError, ParameterError, SearchError
 from .loading import load_model
 from .margins import MarginAnalysis, TSPDR, mesh_index
-from .orbit import count_by_part, self_intersections
+from .orbit import closed_period, count_by_part, self_intersections
 from .search import find_zero
 from .simulate import SolverOptions
 
@@ -75,8 +75,8 @@ def evaluate(an: MarginAnalysis, p, tol: float = 1e-7, start=None, ss=None) -> E
 
 def motion_mode(an: MarginAnalysis, p, ss) -> tuple[int, int]:
     """(right, left) self-intersections of one period of the steady orbit."""
-    _, delta, v = an.orbit(ss, ss.k_periodic)
-    return count_by_part(self_intersections(delta, v), focus_split(an, p, ss.solution.w_ref))
+    t, delta, v = an.orbit(ss, ss.k_periodic)
+    return count_by_part(self_intersections(*closed_period(t, delta, v)), focus_split(an, p, ss.solution.w_ref))
 
 
 def motion_modes_at(an: MarginAnalysis, values, param: str = "J_l"):

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from mgtool.orbit import count_by_part, self_intersections
+from mgtool.orbit import closed_period, count_by_part, self_intersections
 
 s = np.linspace(0, 2 * np.pi, 2001)[:-1] + 1e-3 * np.sqrt(2)  # no vertex on a crossing
 
@@ -61,3 +61,27 @@ def test_self_intersections_equal_brute_force_on_random_curves():
         want = _brute_force(x, y)
         assert got.shape == want.shape, (k, got.shape, want.shape)
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+
+
+def test_closed_period_removes_the_crossing_of_the_end_gap():
+    """A periodic orbit with a corner at its section point (a stiffness
+    phase change there) whose end misses its start by ~1e-6 (a section
+    mismatch within tolerance) past the corner: the last segment crosses the
+    first one, a crossing of the gap, not of the orbit.  Closing the period
+    exactly (the gap spread linearly over it) leaves the true count and
+    moves no sample by more than the gap."""
+    n = 50
+    u = np.linspace(0.0, 1.0, n, endpoint=False)
+    # a square from its corner (0, 0): right, up, left, down (no crossing)
+    x = np.r_[u, np.ones(n), 1 - u, np.zeros(n), 0.0]
+    y = np.r_[np.zeros(n), u, np.ones(n), 1 - u, 0.0]
+    t = np.linspace(0.0, 1.6e-3, len(x))
+    gap = 1e-6
+    xo, yo = x.copy(), y.copy()
+    xo[-1], yo[-1] = 0.5 * gap, -gap  # past the corner, across the first edge
+    assert len(self_intersections(xo, yo)) == 1  # the premise: the gap is crossed
+    xc, yc = closed_period(t, xo, yo)
+    assert len(self_intersections(xc, yc)) == 0
+    assert xc[-1] == xc[0] and yc[-1] == yc[0]
+    assert np.max(np.abs(xc - xo)) <= gap and np.max(np.abs(yc - yo)) <= gap
+    assert len(self_intersections(x, y)) == 0

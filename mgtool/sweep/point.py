@@ -87,7 +87,9 @@ def compute_point(model_spec: str, options: SolverOptions, tol: float, base: dic
     {quantity: float}, "strings": {quantity: str}, "warm": ...}`` (SI units,
     see the ``*_VARS`` tables).  ``warm`` (a neighbour's record's ``"warm"``:
     its section state and Newton Jacobian) starts the steady state from the
-    neighbour's orbit; the record's own ``"warm"`` is that of this point.
+    neighbour's orbit, extrapolated linearly through the neighbour before it
+    when the record holds that one too (:func:`_predicted`); the record's own
+    ``"warm"`` is that of this point (with its neighbour's state).
     With the environment variable
     ``MGTOOL_SWEEP_TRACE`` set to a file, a line ``index pid`` is appended
     when the computation starts (the tests count recomputations with it).
@@ -100,8 +102,8 @@ def compute_point(model_spec: str, options: SolverOptions, tol: float, base: dic
         if an is None and "margins" in compute:
             raise why
         p = model.default_params().replace(**dict(base)).replace(**dict(zip(names, values)))
-        ss = _steady(model, an, p, options, tol, _warm_state(warm))
-        warm = _warm_record(ss)
+        ss = _steady(model, an, p, options, tol, _predicted(warm, values))
+        warm = _warm_record(ss, values, warm)
         if "steady" in compute:
             s = ss.summary(model.meshes[0].name)
             vals.update(mesh_force_min=s["min"], mesh_force_max=s["max"], mesh_force_mean=s["mean"],
@@ -134,22 +136,45 @@ def compute_point(model_spec: str, options: SolverOptions, tol: float, base: dic
 WARM_RUN = 8
 
 
-def _warm_record(ss) -> dict | None:
+def _warm_record(ss, at, before: dict | None = None) -> dict | None:
     """The warm start a steady state offers its neighbour, as plain JSON
-    (floats round-trip exactly), or None when not finite."""
+    (floats round-trip exactly), or None when not finite: its section state
+    and Newton Jacobian at the point ``at`` (the values of the study's
+    axes), with the section state of the point it was started from
+    (``before``, for the predictor), if any."""
     s = ss.section_state()
     rec = {"twist": s.twist.tolist(), "speed": s.speed.tolist(),
-           "jacobian": None if s.jacobian is None else np.asarray(s.jacobian).tolist()}
+           "jacobian": None if s.jacobian is None else np.asarray(s.jacobian).tolist(),
+           "at": [float(v) for v in at]}
+    if before and "at" in before:
+        rec["before"] = {k: before[k] for k in ("twist", "speed", "at")}
     vals = np.r_[s.twist, s.speed, np.ravel(s.jacobian) if s.jacobian is not None else []]
     return rec if np.all(np.isfinite(vals)) else None
 
 
-def _warm_state(warm: dict | None):
+def _predicted(warm: dict | None, at):
+    """The start state of a point at ``at`` from its neighbour's warm record:
+    the neighbour's section state, or, when the record holds the point
+    before it on the same grid line, the secant extrapolation through the
+    two (the same step along one axis: linear in that axis' value; its
+    error is second order in the step where the neighbour's is first
+    order); the Jacobian is the neighbour's."""
+    from ..steady import SectionState
     if not warm:
         return None
-    from ..steady import SectionState
     J = None if warm.get("jacobian") is None else np.array(warm["jacobian"], float)
-    return SectionState(np.array(warm["twist"], float), np.array(warm["speed"], float), J)
+    tw, sp = np.array(warm["twist"], float), np.array(warm["speed"], float)
+    b = warm.get("before")
+    if b and "at" in warm and len(b["at"]) == len(warm["at"]) == len(at):
+        v1, v0, v = np.array(warm["at"]), np.array(b["at"]), np.asarray(at, float)
+        moved = np.flatnonzero(v1 != v0)
+        if moved.size == 1 and np.all(np.delete(v - v1, moved) == 0):
+            k = int(moved[0])
+            r = (v[k] - v1[k]) / (v1[k] - v0[k])
+            if 0.0 < r <= 2.0:  # forward along the line, at most twice the last step
+                tw = tw + r * (tw - np.array(b["twist"], float))
+                sp = sp + r * (sp - np.array(b["speed"], float))
+    return SectionState(tw, sp, J)
 
 
 def compute_run(model_spec: str, options: SolverOptions, tol: float, base: dict, names: Sequence[str],
