@@ -39,3 +39,45 @@ def test_warm_started_values_agree_with_cold_steady_states():
         for k in ("min", "max", "mean", "rms"):
             assert r["values"][f"mesh_force_{k}"] == pytest.approx(s[k], rel=1e-7)
         assert math.isfinite(r["values"]["section_mismatch"]) and r["values"]["section_mismatch"] < 1e-8
+
+
+def test_predictor_extrapolates_along_one_axis_only():
+    """The start of a point from its neighbour's record: the secant through
+    the neighbour and the point before it when one axis moves forward (a
+    state linear in the parameter is predicted exactly), the neighbour's
+    own state otherwise; the Jacobian is the neighbour's."""
+    from mgtool.sweep.point import _predicted
+
+    def rec(at, twist, before=None):
+        r = {"twist": list(twist), "speed": [float(twist[0])], "jacobian": [[1.0]], "at": list(at)}
+        if before is not None:
+            r["before"] = {k: before[k] for k in ("twist", "speed", "at")}
+        return r
+
+    a = rec((20.0, 1e-4), [1.0, 2.0])
+    b = rec((20.0, 2e-4), [1.5, 2.5], before=a)
+    s = _predicted(b, (20.0, 3e-4))
+    assert np.allclose(s.twist, [2.0, 3.0]) and np.allclose(s.speed, [2.0])
+    assert np.array_equal(s.jacobian, [[1.0]])
+    s = _predicted(b, (20.0, 2.5e-4))  # half a step: half the secant
+    assert np.allclose(s.twist, [1.75, 2.75])
+    for at in ((25.0, 3e-4),  # another axis moved too
+               (20.0, 1.5e-4),  # backwards along the line
+               (20.0, 5e-4)):  # more than twice the last step
+        assert np.allclose(_predicted(b, at).twist, [1.5, 2.5])
+    assert np.allclose(_predicted(a, (20.0, 2e-4)).twist, [1.0, 2.0])  # no point before: the neighbour
+    assert _predicted(None, (20.0, 2e-4)) is None
+
+
+def test_warm_records_carry_the_predecessor_and_stay_strict_json():
+    import json
+    J = np.geomspace(3e-4, 3.2e-4, 3)
+    recs = compute_run("paper_4dof", Study().options, 1e-8, (), ("J_l",), [(q,) for q in J],
+                       ("steady",), list(range(len(J))))
+    assert "before" not in recs[0]["warm"]
+    for k in (1, 2):
+        w = recs[k]["warm"]
+        assert w["at"] == [J[k]] and w["before"]["at"] == [J[k - 1]]
+        assert w["before"]["twist"] == recs[k - 1]["warm"]["twist"]
+        json.dumps(w, allow_nan=False)
+        assert "before" not in w["before"]  # one point back, not the whole line

@@ -188,11 +188,15 @@ def _run_locked(study, out, meta, lock, executor, workers, progress, checkpoint,
              tuple(study.compute), run, warm, None if client is not None else str(pdir))
             for run, warm in warm_runs(study, todo, records)]
 
-    def finish(rec):
+    def finish(rec, written=False):
+        """A point's record returned: written to the parts (unless a local
+        worker wrote it already, with the same bytes), counted, and the
+        dataset checkpointed."""
         nonlocal last_ck
         i = rec["index"]
         rec["point"] = dict(zip(names, allpts[i]))
-        _write_record(pdir, rec)  # again for a local worker's record: the same bytes
+        if not written:
+            _write_record(pdir, rec)
         records[i] = rec
         prog.update(rec)
         if checkpoint and time.perf_counter() - last_ck > checkpoint:
@@ -226,9 +230,12 @@ def _run_locked(study, out, meta, lock, executor, workers, progress, checkpoint,
                                          initargs=(study.model, study.options, os.getpid(), (lock.fd,)))
                 try:
                     futs = [ex.submit(_local_task, a) for a in args]
+                    # meanwhile the first Dataset's one-time imports (xarray
+                    # probes dask.array: ~0.7 s), not after the last point
+                    threading.Thread(target=_prefetch_dataset_imports, daemon=True).start()
                     for f in as_completed(futs):
                         for rec in f.result():
-                            finish(rec)
+                            finish(rec, written=True)
                 except BaseException:
                     _stop_pool(ex)
                     raise
@@ -253,6 +260,15 @@ def _run_locked(study, out, meta, lock, executor, workers, progress, checkpoint,
         raise Interrupted(f"sweep {what}: {done}/{n} points saved in {pdir} and {out}; "
                           f"run the same command again to compute the other {n - done}", signum)
     return ds
+
+
+def _prefetch_dataset_imports():
+    try:
+        import numpy as np
+        import xarray as xr
+        xr.Dataset({"x": ("i", np.zeros(1))})
+    except Exception:  # noqa: BLE001 - only a head start; assemble imports what it needs
+        pass
 
 
 def _stop_pool(ex):
