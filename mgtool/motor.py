@@ -155,7 +155,10 @@ def operating_speed(model, p) -> float:
         raise OperatingPointError(
             f"model {model.name!r} declares no stable drive speed range; cannot find an operating point")
     Rb = fast(Rf, model)
-    r = lambda v: float(Rb(v, pv)[0, 0])
+
+    def r(v):
+        return float(Rb(v, pv)[0, 0])
+
     r_lo, r_hi = r(lo), r(hi)
     if r_lo * r_hi > 0:
         # report the load against what the drive can deliver on its stable branch
@@ -164,8 +167,46 @@ def operating_speed(model, p) -> float:
             f"the breakdown speed {lo:.6g} rad/s and {r_hi:.4g} N m at {hi:.6g} rad/s; "
             f"the load exceeds the motor's breakdown torque (reduce T_l or raise U_phase), "
             f"or it drives the motor (T_l < 0)" + _load_ranges(model, w, R, lo, hi, p))
-    from scipy.optimize import brentq  # deferred: scipy.optimize costs ~0.4 s of import time
-    return brentq(r, lo, hi, xtol=1e-14, rtol=1e-15, maxiter=200)
+    Rd = fast(model.__dict__["_torque_balance_d"], model)
+    return bracketed_root(lambda v: tuple(float(a) for a in Rd(v, pv).ravel()), lo, hi, r_lo, r_hi)
+
+
+def bracketed_root(f, lo: float, hi: float, f_lo: float, f_hi: float, xtol: float = 1e-14,
+                   rtol: float = 1e-15, maxiter: int = 200) -> float:
+    """The root of ``f`` in ``[lo, hi]`` (``f_lo``, ``f_hi`` its values at the
+    ends, of opposite signs or zero): ``f(v)`` returns the value and the
+    derivative.  Newton from the secant point, kept inside the shrinking
+    bracket; a bisection where a step leaves it or ``|f|`` does not halve.
+    Ends when the step is below ``xtol + rtol |v|`` (the criterion of
+    scipy's brentq; scipy.optimize is not imported for it: ~0.35 s per
+    process, for a smooth monotone torque balance)."""
+    if f_lo == 0:
+        return lo
+    if f_hi == 0:
+        return hi
+    if f_lo * f_hi > 0:
+        raise ValueError("bracketed_root: f(lo) and f(hi) have the same sign")
+    a, b, fa = lo, hi, f_lo
+    v = a - fa * (b - a) / (f_hi - fa)
+    last = math.inf
+    for _ in range(maxiter):
+        fv, dv = f(v)
+        if fv == 0:
+            return v
+        if (fv < 0) == (fa < 0):
+            a, fa = v, fv
+        else:
+            b = v
+        step = -fv / dv if dv != 0 else math.inf
+        new = v + step
+        if not (min(a, b) < new < max(a, b)) or abs(fv) > 0.5 * last:
+            new = 0.5 * (a + b)
+            step = new - v
+        last = abs(fv)
+        v = new
+        if abs(step) <= xtol + rtol * abs(v) or abs(b - a) <= xtol + rtol * abs(v):
+            return v
+    return v
 
 
 def _torque_balance(model):
@@ -187,6 +228,7 @@ def _torque_balance(model):
                 ends += [a / g, c / g]
         ranges = ca.Function("stable_ranges", [b._p], [ca.vertcat(*ends)]) if ends else None
         hit = model.__dict__["_torque_balance"] = (w, R, ca.Function("R", [w, b._p], [R]), ranges)
+        model.__dict__["_torque_balance_d"] = ca.Function("R_dR", [w, b._p], [ca.vertcat(R, ca.jacobian(R, w))])
     return hit
 
 

@@ -21,7 +21,6 @@ from dataclasses import dataclass
 from typing import Callable, Sequence
 
 import numpy as np
-from scipy.optimize import brentq
 
 from .errors import SearchError
 
@@ -192,6 +191,7 @@ def _search(ev, hist, lo, hi, log, name, xtol, ftol, max_iter, max_extrapolation
                 if math.isnan(v):
                     raise _Undefined
                 return v
+            from scipy.optimize import brentq  # deferred: ~0.35 s of import, not every process searches
             try:  # Brent's method: superlinear, never leaves the bracket
                 brentq(g, xa, xb, xtol=0.5 * width_tol, rtol=1e-15, maxiter=max_iter)
             except (_Undefined, RuntimeError):
