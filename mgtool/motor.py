@@ -168,7 +168,8 @@ def operating_speed(model, p) -> float:
             f"the load exceeds the motor's breakdown torque (reduce T_l or raise U_phase), "
             f"or it drives the motor (T_l < 0)" + _load_ranges(model, w, R, lo, hi, p))
     Rd = fast(model.__dict__["_torque_balance_d"], model)
-    return bracketed_root(lambda v: tuple(float(a) for a in Rd(v, pv).ravel()), lo, hi, r_lo, r_hi)
+    return float(bracketed_root(lambda v: tuple(float(a) for a in Rd(v, pv).ravel()), float(lo), float(hi),
+                                r_lo, r_hi))
 
 
 def bracketed_root(f, lo: float, hi: float, f_lo: float, f_hi: float, xtol: float = 1e-14,

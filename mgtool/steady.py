@@ -612,15 +612,30 @@ LOOSE_RTOL, LOOSE_BELOW = 1e-5, 1e-4
 WARM_RTOL = 1e-8
 
 
-def _map_rtol(pred, options):
+#: the tolerance of the maps that decide convergence: their error (~5 rtol)
+#: at most 1/20 of the periodicity tolerance, never looser than 1e-9 nor
+#: tighter than the options' (tol 1e-8: the options' 1e-10; a sweep's 1e-7:
+#: 1e-9); the event-located analysis that verifies the fixed point runs at
+#: the options' tolerance always
+DECIDE_FRACTION, DECIDE_LOOSEST = 1e-2, 1e-9
+
+
+def _decide_rtol(tol, options):
+    return float(max(options.rtol, min(DECIDE_FRACTION * tol, DECIDE_LOOSEST)))
+
+
+def _map_rtol(pred, exact):
     """Tolerance of the next map evaluation for a predicted residual
     ``pred`` (inexact Newton): the map's error (~5 rtol, measured) stays
     below 1 % of the residual it measures; at residuals below
     ``LOOSE_BELOW`` (where the fixed point and its verification are
-    decided) the options' own tolerance."""
+    decided) the deciding tolerance ``exact`` (:func:`_decide_rtol`)."""
     if pred < LOOSE_BELOW:
-        return options.rtol
-    return float(min(max(2e-3 * pred, options.rtol), LOOSE_RTOL))
+        return exact
+    rt = min(max(2e-3 * pred, exact), LOOSE_RTOL)
+    # rounded down to a quarter decade: one compiled integrator per level,
+    # not one per residual (a long sweep would keep thousands)
+    return float(max(10 ** (math.floor(4 * math.log10(rt) + 1e-9) / 4), exact))
 
 
 def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=False) -> _NewtonResult:
@@ -628,24 +643,25 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
 
     Inexact: an iterate far from the fixed point is evaluated at a looser
     tolerance (:func:`_map_rtol`); convergence, the stall test and the
-    predicted last step are decided on evaluations at the options' own
-    tolerance only; an iterate is evaluated loosely only where the
+    predicted last step are decided on evaluations at the deciding
+    tolerance only (:func:`_decide_rtol`: the options' for tol 1e-8); an iterate is evaluated loosely only where the
     contraction measured so far predicts a residual above ``LOOSE_BELOW``.
     ``rebuild_first`` (a cold start, far from the orbit): the first map is
     evaluated loosely, and its orbit's Jacobian replaces ``J0`` if a mesh
     changes contact on it; for a warm start (``J0`` a neighbour's) the
     first orbit's Jacobian replaces it always."""
     floor = coords.floor(options)
+    er = _decide_rtol(tol, options)
 
     def measure(y, rt=None):
         """Residual ``P(y) - y`` and its size scaled by the orbit's ranges."""
-        yk, _, X = smap(p, w, coords, y, rtol=rt)
+        yk, _, X = smap(p, w, coords, y, rtol=er if rt is None else rt)
         r = yk - y
         return r, _scaled(r, np.maximum(np.ptp(X @ coords.R.T, axis=0), floor))
 
     B = np.asarray(J0, float) - np.eye(len(y))
     hist = []
-    rt = _map_rtol(1.0, options) if rebuild_first else max(options.rtol, WARM_RTOL)
+    rt = _map_rtol(1.0, er) if rebuild_first else max(er, WARM_RTOL)
     try:
         r, err = measure(y, rt)
     except SolverError as e:
@@ -662,7 +678,7 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
         salted = smap.changes_contact(p, w)
     hist.append(err)
     rebuilt = False
-    exact = rt <= options.rtol  # the last evaluation at the options' tolerance
+    exact = rt <= er  # the last evaluation at the deciding tolerance
     while (err >= tol or not exact) and len(hist) <= max_iter:
         if not exact and err < 10 * tol:
             # a loose evaluation already near tol (a start at or next to the
@@ -685,7 +701,7 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
             return _NewtonResult(y + dy, B, err * ratio, hist, True, "converged (predicted)")
         # loose only on a measured contraction (a guessed one can be far off:
         # a residual measured no better than the map's error spoils the step)
-        rt = _map_rtol(err * ratio, options) if len(hist) >= 2 else options.rtol
+        rt = _map_rtol(err * ratio, er) if len(hist) >= 2 else er
         lam = 1.0
         for _ in range(5):
             try:
@@ -698,7 +714,7 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
             lam *= 0.5
         else:
             return _NewtonResult(y, B, err, hist, False, "no step of the map could be integrated")
-        exact = rt <= options.rtol
+        exact = rt <= er
         s = lam * dy
         # good Broyden update of B ~ dP/dy - I along the step taken
         if s @ s > 0:  # (a zero step: the start was the fixed point already)

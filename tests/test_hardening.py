@@ -118,7 +118,10 @@ def _mgtool(*args, **kw):
 
 
 def test_solver_failure_says_time_mode_state_and_a_real_hint():
-    r = _mgtool("simulate", "--cycles", "1", "--rtol", "1e-15", "--atol", "1e-20")
+    # rtol 1e-15 alone no longer fails: the Newton maps decide at 1e-10
+    # (tol / 100) and the phase-by-phase analysis at 1e-15 stays under the
+    # step limit per output point; 8 output points per period do not
+    r = _mgtool("simulate", "--cycles", "1", "--rtol", "1e-15", "--atol", "1e-20", "--solver", "points_per_period=8")
     assert r.returncode == 1
     lines = r.stderr.splitlines()
     assert len(lines) == 1 and lines[0].startswith("mgtool: failed: "), r.stderr  # no raw SUNDIALS line
