@@ -35,7 +35,10 @@ right before each figure (best of ``repeat`` calls) and the pair's ratio
 printed.  The sweep and the search run on worker processes: they are
 timed in wall time against the wall-time floor, and by the CPU time of all
 processes divided by the 2 workers against the CPU floor (what the wall time
-would be on 2 idle cores; on a busy machine the wall figures are inflated).
+would be on 2 idle cores; on a busy machine the wall figures are inflated);
+their floor is the best of ``5 * repeat`` calls, measured after the run (a
+floor of a few calls moved by 45 % between two measurements seconds apart
+on the shared development machine).
 """
 from __future__ import annotations
 
@@ -171,19 +174,19 @@ def main(argv=None):
             t0, c0 = time.perf_counter(), _cpu()
             run_sweep(study, Path(d) / "bench.nc", workers=2, progress=False, checkpoint=0)
             t, c = time.perf_counter() - t0, _cpu() - c0
-        fw = floors[3e-4].measure(args.repeat, time.perf_counter)
+        fw = floors[3e-4].measure(5 * args.repeat, time.perf_counter)
         rows.append(("400-point sweep, steady + margins, 2 workers (wall)", t, t / fw, 1000))
         rows.append(("  the same, CPU of all processes / 2 (wall on 2 idle cores)", c / 2,
-                     c / 2 / floors[3e-4].measure(args.repeat), 1000))
+                     c / 2 / floors[3e-4].measure(5 * args.repeat), 1000))
     if args.critical:
         from mgtool.tspdr import critical_values
         t0, c0 = time.perf_counter(), _cpu()
         critical_values()
         t, c = time.perf_counter() - t0, _cpu() - c0
-        fw = floors[3e-4].measure(args.repeat, time.perf_counter)
+        fw = floors[3e-4].measure(5 * args.repeat, time.perf_counter)
         rows.append(("mgtool critical (full Table 2 search, 2 processes, wall)", t, t / fw, 250))
         rows.append(("  the same, CPU of all processes / 2 (wall on 2 idle cores)", c / 2,
-                     c / 2 / floors[3e-4].measure(args.repeat), 250))
+                     c / 2 / floors[3e-4].measure(5 * args.repeat), 250))
     # start-up: CPU seconds of a fresh interpreter (children's rusage), target <= 0.25 s
     import resource
     import subprocess
