@@ -311,13 +311,12 @@ class SectionMap:
         pv = p.vector()
         D = self._modes(p, w)
         nx = m.nx
-        # pieces (t_a, x_a, t_b, x_b, mode): the sample intervals, cut where
-        # the mode changes; jumps[i] the change at the end of piece i, if any
-        # a mode whose stiffness is constant (no ramp of any mesh): its run of
-        # samples is one piece; on a ramp each sample interval is one
+        # pieces: the sample intervals, cut where the mode changes; a run of
+        # samples in a mode of constant stiffness (no mesh on a ramp) is one
+        # piece, on a ramp each sample interval is one
         table = m.phase_table(p)
 
-        def steady_stiffness(d):
+        def constant_stiffness(d):
             return all(ph[int(d[ND * j + 1]), 2] == ph[int(d[ND * j + 1]), 3] for j, (_, ph) in enumerate(table))
 
         tq, xq, dq, hq = [], [], [], []
@@ -343,7 +342,7 @@ class SectionMap:
                         piece(run[0], run[1], ta, xa, run[2]); run = None
                     if jump is not None:
                         seq.append(jump)
-                if steady_stiffness(d):
+                if constant_stiffness(d):
                     if run is None:
                         run = (ta, xa, d)
                 else:
@@ -364,9 +363,10 @@ class SectionMap:
     def _crossing(self, p, w, T, X, i, d0, d1):
         """Where the mode changes from ``d0`` (sample ``i``) to ``d1``
         (sample ``i + 1``): ``(t, x, saltation matrix or None)``.  A change of
-        one mesh's tooth/stiffness phase or contact is placed at the linear
-        interpolation of its guard (phase end or start, drive or back flank)
-        between the samples; several changes at once at the later sample."""
+        one mesh's tooth/stiffness phase or contact is placed at the root of
+        its guard's cubic Hermite between the samples (phase end or start,
+        drive or back flank; the state there from the flow's cubic Hermite);
+        changes of several meshes at once at the later sample, unsalted."""
         m = self.model
         diff = np.flatnonzero(d0 != d1)
         meshes = set(int(k) // ND for k in diff)
@@ -644,8 +644,9 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
     Inexact: an iterate far from the fixed point is evaluated at a looser
     tolerance (:func:`_map_rtol`); convergence, the stall test and the
     predicted last step are decided on evaluations at the deciding
-    tolerance only (:func:`_decide_rtol`: the options' for tol 1e-8); an iterate is evaluated loosely only where the
-    contraction measured so far predicts a residual above ``LOOSE_BELOW``.
+    tolerance only (:func:`_decide_rtol`: the options' for tol 1e-8); an
+    iterate is evaluated loosely only where the contraction measured so far
+    predicts a residual above ``LOOSE_BELOW``.
     ``rebuild_first`` (a cold start, far from the orbit): the first map is
     evaluated loosely, and its orbit's Jacobian replaces ``J0`` if a mesh
     changes contact on it; for a warm start (``J0`` a neighbour's) the
