@@ -81,3 +81,21 @@ def test_warm_records_carry_the_predecessor_and_stay_strict_json():
         assert w["before"]["twist"] == recs[k - 1]["warm"]["twist"]
         json.dumps(w, allow_nan=False)
         assert "before" not in w["before"]  # one point back, not the whole line
+
+
+def test_a_resumed_block_gives_the_same_values_bit_for_bit():
+    """The guarantee of order independence with the predictor: a block cut
+    after its third point and resumed from that point's stored record (as
+    warm_runs does after an interruption) computes exactly what the
+    uninterrupted block computed: each point depends on the records before
+    it in its block, and those round-trip exactly through JSON."""
+    import json
+    J = np.geomspace(3e-4, 3.3e-4, 5)
+    pts = [(q,) for q in J]
+    opts = Study().options
+    whole = compute_run("paper_4dof", opts, 1e-8, (), ("J_l",), pts, ("steady",), list(range(5)))
+    head = compute_run("paper_4dof", opts, 1e-8, (), ("J_l",), pts[:3], ("steady",), [0, 1, 2])
+    stored = json.loads(json.dumps(head[-1]["warm"], allow_nan=False))
+    tail = compute_run("paper_4dof", opts, 1e-8, (), ("J_l",), pts[3:], ("steady",), [3, 4], stored)
+    for a, b in zip(whole, head + tail):
+        assert a["values"] == b["values"] and a["warm"] == b["warm"]
