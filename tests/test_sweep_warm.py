@@ -69,6 +69,26 @@ def test_predictor_extrapolates_along_one_axis_only():
     assert _predicted(None, (20.0, 2e-4)) is None
 
 
+def test_predictor_through_three_points_is_the_parabola():
+    """With two remembered points the predictor is the parabola through the
+    three: exact for a state quadratic in the parameter, unequal steps too."""
+    from mgtool.sweep.point import _predicted
+    f = lambda q: np.array([1.0 + 2 * q + 3 * q * q, -q * q])  # noqa: E731
+    qs = [1.0, 1.5, 2.5]
+    recs = [{"twist": list(f(q)), "speed": [float(f(q)[1])], "jacobian": None, "at": [q]} for q in qs]
+    warm = dict(recs[2], before=[{k: recs[i][k] for k in ("twist", "speed", "at")} for i in (1, 0)])
+    s = _predicted(warm, (3.5,))
+    assert np.allclose(s.twist, f(3.5), rtol=1e-13) and np.allclose(s.speed, [f(3.5)[1]], rtol=1e-13)
+    # the oldest point not monotone along the line: the secant through the two
+    warm2 = dict(warm, before=[warm["before"][0], dict(warm["before"][1], at=[9.9])])
+    lin = recs[2]["twist"] + (3.5 - 2.5) / (2.5 - 1.5) * (np.array(recs[2]["twist"]) - recs[1]["twist"])
+    assert np.allclose(_predicted(warm2, (3.5,)).twist, lin)
+    # two axes: the oldest on another grid line (the first axis differs): the secant too
+    two = lambda r, a: dict(r, at=[20.0, r["at"][0]]) if a is None else dict(r, at=[a, r["at"][0]])  # noqa: E731
+    warm3 = dict(two(recs[2], None), before=[two(warm["before"][0], None), two(warm["before"][1], 25.0)])
+    assert np.allclose(_predicted(warm3, (20.0, 3.5)).twist, lin)
+
+
 def test_warm_records_carry_the_predecessor_and_stay_strict_json():
     import json
     J = np.geomspace(3e-4, 3.2e-4, 3)
@@ -77,10 +97,10 @@ def test_warm_records_carry_the_predecessor_and_stay_strict_json():
     assert "before" not in recs[0]["warm"]
     for k in (1, 2):
         w = recs[k]["warm"]
-        assert w["at"] == [J[k]] and w["before"]["at"] == [J[k - 1]]
-        assert w["before"]["twist"] == recs[k - 1]["warm"]["twist"]
+        assert w["at"] == [J[k]] and [b["at"] for b in w["before"]] == [[J[k - i]] for i in range(1, k + 1)]
+        assert w["before"][0]["twist"] == recs[k - 1]["warm"]["twist"]
         json.dumps(w, allow_nan=False)
-        assert "before" not in w["before"]  # one point back, not the whole line
+        assert all("before" not in b for b in w["before"])  # the points themselves, not their lines
 
 
 def test_a_resumed_block_gives_the_same_values_bit_for_bit():
