@@ -145,7 +145,7 @@ def operating_speed(model, p) -> float:
     pv = np.asarray(p.vector(), float)
     if b.reference_speed is not None:
         return model.value(b.reference_speed, p)
-    w, R, Rf, ranges = _torque_balance(model)
+    w, R, Rd, ranges = _torque_balance(model)
     lo, hi = -math.inf, math.inf
     if ranges is not None:
         v = fast(ranges, model)(pv).ravel()
@@ -154,12 +154,14 @@ def operating_speed(model, p) -> float:
     if not math.isfinite(lo) or not math.isfinite(hi):
         raise OperatingPointError(
             f"model {model.name!r} declares no stable drive speed range; cannot find an operating point")
-    Rb = fast(Rf, model)
+    Rb = fast(Rd, model)
 
     def r(v):
-        return float(Rb(v, pv)[0, 0])
+        """The balance (N m) and its slope at the reference speed ``v``."""
+        a, da = Rb(v, pv).ravel()
+        return float(a), float(da)
 
-    r_lo, r_hi = r(lo), r(hi)
+    r_lo, r_hi = r(lo)[0], r(hi)[0]
     if r_lo * r_hi > 0:
         # report the load against what the drive can deliver on its stable branch
         raise OperatingPointError(
@@ -167,9 +169,7 @@ def operating_speed(model, p) -> float:
             f"the breakdown speed {lo:.6g} rad/s and {r_hi:.4g} N m at {hi:.6g} rad/s; "
             f"the load exceeds the motor's breakdown torque (reduce T_l or raise U_phase), "
             f"or it drives the motor (T_l < 0)" + _load_ranges(model, w, R, lo, hi, p))
-    Rd = fast(model.__dict__["_torque_balance_d"], model)
-    return float(bracketed_root(lambda v: tuple(float(a) for a in Rd(v, pv).ravel()), float(lo), float(hi),
-                                r_lo, r_hi))
+    return float(bracketed_root(r, float(lo), float(hi), r_lo, r_hi))
 
 
 def bracketed_root(f, lo: float, hi: float, f_lo: float, f_hi: float, xtol: float = 1e-14,
@@ -212,9 +212,10 @@ def bracketed_root(f, lo: float, hi: float, f_lo: float, f_hi: float, xtol: floa
 
 def _torque_balance(model):
     """The speed-reflected torque balance ``R(w, p)`` and the stable speed
-    ranges of the drive laws, compiled once per model: ``(w, R, Rf, ranges)``
-    with ``ranges(p)`` the ends ``(a, c)`` of every declared range (rad/s of
-    the reference), or ``None`` when no law declares one."""
+    ranges of the drive laws, compiled once per model: ``(w, R, Rd, ranges)``
+    with ``Rd(w, p)`` the balance and its derivative in ``w``, ``ranges(p)``
+    the ends ``(a, c)`` of every declared range (rad/s of the reference), or
+    ``None`` when no law declares one."""
     hit = model.__dict__.get("_torque_balance")
     if hit is None:
         b = model.builder
@@ -228,8 +229,8 @@ def _torque_balance(model):
                 a, c = tq.stable_speed()
                 ends += [a / g, c / g]
         ranges = ca.Function("stable_ranges", [b._p], [ca.vertcat(*ends)]) if ends else None
-        hit = model.__dict__["_torque_balance"] = (w, R, ca.Function("R", [w, b._p], [R]), ranges)
-        model.__dict__["_torque_balance_d"] = ca.Function("R_dR", [w, b._p], [ca.vertcat(R, ca.jacobian(R, w))])
+        Rd = ca.Function("R_dR", [w, b._p], [ca.vertcat(R, ca.jacobian(R, w))])
+        hit = model.__dict__["_torque_balance"] = (w, R, Rd, ranges)
     return hit
 
 

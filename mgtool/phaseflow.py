@@ -99,11 +99,7 @@ class PhaseFlow:
         try:
             r = F.call(x0=z0, p=np.r_[pv, d, w, s0, span, qscale])
         except RuntimeError as e:
-            raise SolverError(
-                f"{sim.opts.method.upper()} failed integrating stiffness phase from t = {t:.9g} s "
-                f"({str(e).splitlines()[-1][:200]}); state {np.array2string(x, precision=4)}. "
-                f"Try a looser rtol/atol, a smaller angle_scale/rate_scale, or check the parameters",
-                t=t, mode=self.model.mode_name(d), state=x) from e
+            raise sim._failure(e, f"stiffness phase from t = {t:.9g} s", t, d, x) from e
         sim.steps += int(F.stats().get("nsteps", 0))
         Z = r["xf"]
         X = np.column_stack([x, Z[:nx] * self.scale[:, None]])

@@ -243,7 +243,6 @@ class Simulator:
         self._f_flow = ca.Function("flow", list(args),
                                    [ca.vertcat(model._ode, Qe, td(model._ode), td(Qe))])
         self.extra = (model.output_function(extra), list(extra)) if extra else None
-        self._maps = {}
         self.calls = 0
         self.steps = 0
 
@@ -254,11 +253,7 @@ class Simulator:
         try:
             r = F.call(x0=x / self.scale, p=np.r_[p, d, w, t0, h])
         except RuntimeError as e:
-            raise SolverError(
-                f"{self.opts.method.upper()} failed integrating from t = {t0:.9g} s over {h:.3g} s "
-                f"({str(e).splitlines()[-1][:200]}); state {np.array2string(x, precision=4)}. "
-                f"Try a looser rtol/atol, a smaller angle_scale/rate_scale, or check the parameters",
-                t=t0, mode=self.model.mode_name(d), state=x) from e
+            raise self._failure(e, f"from t = {t0:.9g} s over {h:.3g} s", t0, d, x) from e
         self.steps += int(F.stats().get("nsteps", 0))
         X = np.column_stack([x, r["xf"] * self.scale[:, None]])
         nq = len(self.quad_names)
@@ -268,25 +263,19 @@ class Simulator:
             Q = np.zeros((nq, X.shape[1]))
         return X, Q
 
-    def _mapped(self, fn, k):
-        """``fn`` mapped over at least ``k`` points (sizes 4, 8, 16, ...;
-        compiled once each): ``(mapped function, size)``."""
-        size = 4
-        while size < k:
-            size *= 2
-        key = (fn.name(), size)
-        if key not in self._maps:
-            self._maps[key] = fn.map(size)
-        return self._maps[key], size
+    def _failure(self, e, where, t, d, x) -> SolverError:
+        """The SolverError of an integrator call that failed (``e``) integrating
+        ``where``: the solver's last line, the time, mode and state, what to try."""
+        return SolverError(
+            f"{self.opts.method.upper()} failed integrating {where} ({str(e).splitlines()[-1][:200]}); "
+            f"state {np.array2string(x, precision=4)}. "
+            f"Try a looser rtol/atol, a smaller angle_scale/rate_scale, or check the parameters",
+            t=t, mode=self.model.mode_name(d), state=x)
 
     def _eval_many(self, fn, t, X, d, p, w):
-        """``fn`` at the columns of ``X`` (times ``t``) in one mapped call."""
-        k = len(t)
-        F, size = self._mapped(fn, k)
-        if size > k:
-            t = np.r_[t, np.full(size - k, t[-1])]
-            X = np.column_stack([X, np.repeat(X[:, -1:], size - k, axis=1)])
-        return fast(F, self)(t[None, :], X, p, d, w)[:, :k]
+        """``fn`` at the columns of ``X`` (times ``t``) in one mapped call
+        (:meth:`HybridModel.eval_mapped`)."""
+        return self.model.eval_mapped(fn, t, X, p, d, w)
 
     class _Window:
         """Grid data of one window and its quintic Hermite interpolant.

@@ -381,14 +381,13 @@ class SectionMap:
             gi = 4 * j + (0 if fwd else 1)
         # the guard's cubic Hermite between the samples (values and rates)
         pv = p.vector()
-        G = fast(m.mapped(m.f_guard, 2), m)(np.array([T[i], T[i + 1]])[None, :], np.column_stack([X[i], X[i + 1]]),
-                                            pv, d0, w)
+        tt, XX = np.array([T[i], T[i + 1]]), np.column_stack([X[i], X[i + 1]])
+        G = m.eval_mapped(m.f_guard, tt, XX, pv, d0, w)
         ng = G.shape[0] // 2
         h = T[i + 1] - T[i]
         g0, g1, r0, r1 = G[gi, 0], G[gi, 1], G[ng + gi, 0] * h, G[ng + gi, 1] * h
         frac = _cubic_root(g0, g1, r0, r1)
-        F = fast(m.mapped(m.f_ode, 2), m)(np.array([T[i], T[i + 1]])[None, :], np.column_stack([X[i], X[i + 1]]),
-                                          pv, d0, w) * h
+        F = m.eval_mapped(m.f_ode, tt, XX, pv, d0, w) * h
         b = (1 - 3 * frac ** 2 + 2 * frac ** 3, frac - 2 * frac ** 2 + frac ** 3,
              3 * frac ** 2 - 2 * frac ** 3, -frac ** 2 + frac ** 3)
         tc = T[i] + frac * h
@@ -674,9 +673,10 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
     # 1e-4..2e-3 at the fixed point, a neighbour's 2e-4..6e-2); for a cold
     # start only where a mesh changes contact (along the first orbit from the
     # static equilibrium the linearised phases do better otherwise)
-    if not rebuild_first or smap.changes_contact(p, w):
+    contact = smap.changes_contact(p, w)
+    if not rebuild_first or contact:
         B = smap.jacobian(p, w, coords) - np.eye(len(y))
-        salted = smap.changes_contact(p, w)
+        salted = contact
     hist.append(err)
     rebuilt = False
     exact = rt <= er  # the last evaluation at the deciding tolerance

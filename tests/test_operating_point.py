@@ -22,9 +22,9 @@ def test_operating_speed_equals_brentq(name, T_l):
     v = np.array(ranges(pv)).ravel()
     lo = max(min(a, c) for a, c in zip(v[0::2], v[1::2]))
     hi = min(max(a, c) for a, c in zip(v[0::2], v[1::2]))
-    ref = brentq(lambda x: float(Rf(x, pv)), lo, hi, xtol=1e-14, rtol=1e-15, maxiter=200)
+    ref = brentq(lambda x: float(Rf(x, pv)[0]), lo, hi, xtol=1e-14, rtol=1e-15, maxiter=200)
     assert w == pytest.approx(ref, rel=4e-15)
-    assert abs(float(Rf(w, pv))) <= 1e-9 * T_l
+    assert abs(float(Rf(w, pv)[0])) <= 1e-9 * T_l
 
 
 @pytest.mark.parametrize("f, df, lo, hi, root", [
