@@ -20,7 +20,9 @@ Figures (the issue's targets in brackets):
   ``steady_state(model, p)`` from the static equilibrium, simulator compiled
   beforehand (the compile time is printed apart);
 * warm steady state from a neighbour 1 % away (its section state and
-  Jacobian) [<= 3];
+  Jacobian) [<= 3]; and from the start a sweep step has (the parabola
+  through the three points 1 % apart before it on its grid line, the
+  sweep's predictor), for comparison;
 * ``MarginAnalysis(model).margins(p)``, cold [<= 8];
 * the post-processing of a sweep point on its steady state
   (``tspdr.evaluate`` and ``SteadyState.summary``), in ms [<= 2 ms];
@@ -55,6 +57,7 @@ from mgtool.loading import load_model
 from mgtool.margins import MarginAnalysis
 from mgtool.simulate import SolverOptions
 from mgtool.steady import mode_from_state, steady_simulator, steady_state
+from mgtool.sweep.point import _predicted, _warm_record
 
 
 class Floor:
@@ -143,6 +146,17 @@ def main(argv=None):
         figure(f"warm steady state, J_l = {J:g} from {J * 1.01:g}", J,
                lambda: steady_state(model, p, opts, simulator=sim, start=nb.section_state(),
                                     jacobian=nb.jacobian), 3)
+        # what a sweep step costs: the start predicted (sweep.point._predicted,
+        # the parabola) from the three points 1 % apart before it on its line
+        rec = None
+        for k in (3, 2, 1):
+            Jk = J * 0.99 ** k
+            rec = _warm_record(steady_state(model, base.replace(J_l=Jk), opts, simulator=sim,
+                                            start=_predicted(rec, [Jk])), [Jk], rec)
+        start = _predicted(rec, [J])
+        ssp = figure(f"  the same, start predicted from 3 points 1 % apart before it (a sweep step)", J,
+                     lambda: steady_state(model, p, opts, simulator=sim, start=start), None)
+        print(f"  J_l = {J:g}, predicted start: {ssp.periods_run} map evaluations")
     an = MarginAnalysis(model, opts)
     p = base.replace(J_l=3e-4)
     an.margins(p)

@@ -597,6 +597,13 @@ class _NewtonResult:
     history: list
     converged: bool
     reason: str
+    predicted: bool = False  # y is a last step taken unevaluated (the analysis measures it)
+
+    @property
+    def steps(self) -> int:
+        """Newton steps taken: one after each evaluation but the last, and
+        the predicted one."""
+        return len(self.history) - 1 + self.predicted
 
 
 def _scaled(r, scale):
@@ -699,7 +706,7 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
         if exact and len(hist) >= 2 and err * ratio < 0.3 * tol:
             # the last contraction predicts a residual far below tol after this
             # step: take it unevaluated; the event-located check measures it
-            return _NewtonResult(y + dy, B, err * ratio, hist, True, "converged (predicted)")
+            return _NewtonResult(y + dy, B, err * ratio, hist, True, "converged (predicted)", True)
         # loose only on a measured contraction (a guessed one can be far off:
         # a residual measured no better than the map's error spoils the step)
         rt = _map_rtol(err * ratio, er) if len(hist) >= 2 else er
@@ -816,7 +823,7 @@ def steady_state(model, p: ParameterSet, options: SolverOptions = SolverOptions(
             if res is not None:
                 sol_run, mismatch, chord = res
                 how = (f"periodic with period {_period_text(1, ncyc)}; "
-                       f"Newton shooting: {len(nres.history) - 1} step(s), {runs} map evaluation(s) "
+                       f"Newton shooting: {nres.steps} step(s), {runs} map evaluation(s) "
                        f"from {'the given start state' if start is not None else 'the static equilibrium'}"
                        + (f"{' and the given Jacobian' if jacobian is not None else ''}; "
                           f"verified by the event-located flow (mismatch {mismatch:.2e} < tol {tol:g}"

@@ -57,3 +57,20 @@ def test_cold_start_converges_on_exact_evaluations():
         for key in ("min", "max"):
             rng = b.summary()["max"] - b.summary()["min"]
             assert abs(a.summary()[key] - b.summary()[key]) < 1e-7 * rng
+
+
+def test_the_note_counts_the_predicted_last_step(monkeypatch):
+    """Newton's last step is taken unevaluated when the contraction predicts
+    it below tol: the note counts it (a step after each evaluation)."""
+    import re
+
+    import mgtool.steady as st
+    seen = []
+    orig = st._newton
+    monkeypatch.setattr(st, "_newton", lambda *a, **k: seen.append(orig(*a, **k)) or seen[-1])
+    m = load_model("paper_4dof")
+    ss = steady_state(m, m.default_params().replace(J_l=3e-4))
+    nres = seen[-1]
+    steps, maps = map(int, re.search(r"(\d+) step\(s\), (\d+) map evaluation", ss.method_note).groups())
+    assert nres.predicted and nres.reason == "converged (predicted)"  # the case this test is about
+    assert maps == len(nres.history) and steps == maps
