@@ -128,4 +128,7 @@ def write_json(data: dict, path: str | Path) -> None:
         stream.write(text + "\n")
         stream.flush()
     else:
-        Path(path).write_text(text + "\n")
+        try:
+            Path(path).write_text(text + "\n")
+        except OSError as e:  # name the file (a full disk's error does not)
+            raise OSError(e.errno, e.strerror, str(path)) from None

@@ -49,7 +49,9 @@ __all__ = ["Parameter", "Constraint", "ParameterTable", "ParameterSet", "less_eq
 
 def closest(name: str, known: Iterable[str]) -> str:
     """``" (did you mean 'X'?)"`` for the known name closest to ``name``, or ``""``."""
-    match = difflib.get_close_matches(name, list(known), n=1, cutoff=0.6)
+    known = list(known)
+    same_case = [k for k in known if k.lower() == name.lower()]  # j_l -> J_l, not T_l
+    match = same_case or difflib.get_close_matches(name, known, n=1, cutoff=0.6)
     return f" (did you mean {match[0]!r}?)" if match else ""
 
 
@@ -737,6 +739,11 @@ def parse_assignments(items: Iterable[str], specs: Iterable[Parameter] | None = 
         name, value = name.strip(), value.strip()
         if not sep or not name:
             raise ParameterError(f"--set expects NAME=VALUE, got {item!r}")
+        if "=" in value:
+            raise ParameterError(f"--set {item!r}: one NAME=VALUE per --set (the value {value!r} holds '=')")
+        if name in out:
+            raise ParameterError(f"--set {name} given twice ({out[name]!r} and {value!r}): give each "
+                                 f"parameter once")
         try:
             out[name] = float(value)
         except ValueError:

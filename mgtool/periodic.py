@@ -62,7 +62,7 @@ from .errors import ParameterError, SolverError
 from .motor import operating_speed
 from .params import ParameterSet
 from .simulate import Simulator, SolverOptions, static_equilibrium
-from .steady import SectionCoordinates, SectionState, train_section_cycles
+from .steady import SectionCoordinates, SectionState, check_tolerance, train_section_cycles
 
 #: guard kinds (``HybridModel.guard_info``) across which the vector field jumps
 DISCONTINUOUS_GUARDS = ("flank_drive", "flank_back")
@@ -342,6 +342,8 @@ class PeriodicSolver:
         """
         if k < 1 or int(k) != k:
             raise ParameterError(f"period multiple k = {k} must be a positive integer")
+        check_tolerance("shooting tol", tol)
+        check_tolerance("shooting floor_tol", floor_tol)
         wall = _time.perf_counter()
         m = self.model
         w = operating_speed(m, p) if w_ref is None else w_ref

@@ -59,11 +59,30 @@ class SolverOptions:
     def __post_init__(self):
         if self.method not in ("cvodes", "idas"):
             raise ValueError(f"method {self.method!r} unknown; use 'cvodes' or 'idas'")
-        for k in ("rtol", "atol", "angle_scale", "rate_scale", "event_tol"):
-            if not getattr(self, k) > 0:
-                raise ValueError(f"solver option {k} = {getattr(self, k)} must be > 0")
+        for k, (lo, hi) in BOUNDS.items():
+            v = getattr(self, k)
+            ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0
+            if not ok or (lo is not None and v < lo) or (hi is not None and v > hi):
+                rng = f"[{lo:g}, {hi:g}]" if lo is not None else f"(0, {hi:g}]" if hi is not None else "> 0"
+                why = BOUND_REASONS.get(k, "")
+                shown = f"{v:g}" if isinstance(v, (int, float)) else repr(v)
+                raise ValueError(f"solver option {k} = {shown} is outside the allowed range {rng}"
+                                 + (f" ({why})" if why else ""))
         if self.points_per_period < 8 or self.window_points < 2:
             raise ValueError("points_per_period must be >= 8 and window_points >= 2")
+
+
+#: allowed ranges of the real solver options (None: open at 0 / unbounded):
+#: a looser tolerance than 1e-3 makes the steady state's section map and
+#: the event location meaningless (measured: rtol 1e-2 did not settle, rtol
+#: 1e10 reported a wrong orbit as periodic); below 1e-15 CVODES cannot meet
+#: a relative tolerance in double precision
+BOUNDS = {"rtol": (1e-15, 1e-3), "atol": (None, 1e-3), "angle_scale": (None, None),
+          "rate_scale": (None, None), "event_tol": (None, 1e-6)}
+BOUND_REASONS = {"rtol": "looser makes the section map and the event location meaningless; "
+                         "tighter than double precision can meet",
+                 "atol": "of the scaled states: looser makes the orbit meaningless",
+                 "event_tol": "an event time located to worse than a microsecond is no event time"}
 
 
 @dataclass(frozen=True)

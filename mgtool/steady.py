@@ -51,7 +51,7 @@ import casadi as ca
 import numpy as np
 
 from .fastcall import fast
-from .errors import MgtoolError, SolverError
+from .errors import MgtoolError, ParameterError, SolverError
 from .model import DRIVE, BACK, SEPARATED, ND
 from .motor import operating_speed
 from .params import ParameterSet
@@ -745,6 +745,19 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
 
 
 # ------------------------------------------------------------------ driver
+#: the loosest periodicity tolerance: a section mismatch of more than 1 % of
+#: the orbit's ranges is no periodic orbit (tol 1e300 once reported the
+#: static equilibrium's first cycle as one)
+MAX_TOL = 1e-2
+
+
+def check_tolerance(name: str, v) -> None:
+    """A periodicity tolerance in (0, MAX_TOL] (scaled section mismatch)."""
+    if not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and 0 < v <= MAX_TOL):
+        raise ParameterError(f"{name} = {v!r} is outside the allowed range (0, {MAX_TOL:g}] (the section "
+                             f"mismatch scaled by the orbit's ranges)")
+
+
 def steady_state(model, p: ParameterSet, options: SolverOptions = SolverOptions(), *,
                  output_events: Sequence[OutputEvent] = (), extra_outputs: dict | None = None,
                  tol: float = 1e-8, max_periods: int = 3000, min_periods: int = 5,
@@ -791,9 +804,9 @@ def steady_state(model, p: ParameterSet, options: SolverOptions = SolverOptions(
         raise MgtoolError("steady_state needs a model with a gear mesh (the section is a mesh cycle)")
     if method not in METHODS:
         raise MgtoolError(f"steady-state method {method!r} unknown; use one of {', '.join(METHODS)}")
-    for name, v, lo in (("tol", tol, 0.0), ("max_wall_time", max_wall_time, 0.0)):
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > lo):
-            raise MgtoolError(f"steady-state {name} = {v!r} must be a finite number > {lo:g}")
+    check_tolerance("steady-state tol", tol)
+    if not (isinstance(max_wall_time, (int, float)) and math.isfinite(max_wall_time) and max_wall_time > 0):
+        raise MgtoolError(f"steady-state max_wall_time = {max_wall_time!r} must be a finite number > 0")
     for name, v, lo in (("analyse_periods", analyse_periods, 1), ("max_periods", max_periods, 0),
                         ("min_periods", min_periods, 0), ("max_period_multiple", max_period_multiple, 1),
                         ("max_newton", max_newton, 1)):

@@ -153,6 +153,17 @@ def _warning_printer(stream):
     return show
 
 
+#: 128 + SIGPIPE, as a shell reports a writer whose reader has gone
+EXIT_BROKEN_PIPE = 141
+
+
+def _silence(stream):
+    """After a broken pipe: the stream's remaining buffer and later writes
+    go nowhere (Python would otherwise report the pipe again at exit)."""
+    with contextlib.suppress(Exception):
+        os.dup2(os.open(os.devnull, os.O_WRONLY), stream.fileno())
+
+
 def _native_note(text: str) -> str:
     lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
     if not lines:
@@ -200,6 +211,12 @@ def main(argv=None) -> int:
                 code, message = 1, f"mgtool: failed: {e}{_hint_suffix(str(e))}{_native_note(captured())}"
             except MgtoolError as e:
                 code, message = 1, f"mgtool: failed: {e}{_native_note(captured())}"
+            except BrokenPipeError:  # the reader went away (| head): nothing more to say to it
+                code = EXIT_BROKEN_PIPE
+                _silence(out)
+            except OSError as e:  # a file the command reads or writes (disk full, gone, not a file)
+                where = f" {e.filename}" if getattr(e, "filename", None) else ""
+                code, message = 1, f"mgtool: failed: cannot read or write{where}: {e.strerror or e}"
             except Exception:
                 if signals.seen is None:
                     raise
@@ -215,7 +232,8 @@ def main(argv=None) -> int:
             if not message and not quiet:
                 library = captured()
             if message:
-                print(" ".join(message.split("\n")), file=err)
+                with contextlib.suppress(BrokenPipeError):
+                    print(" ".join(message.split("\n")), file=err)
             elif library.strip():
                 n = len([ln for ln in library.splitlines() if ln.strip()])
                 print(f"mgtool: note: the solver library printed {n} line(s) during the run"

@@ -91,10 +91,20 @@ class Parser(argparse.ArgumentParser):
         self.exit(2, f"mgtool: error: {message} (see {self.prog} --help)\n")
 
 
+class _Once(argparse.Action):
+    """An option that may be given once (a second one would silently win)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        if getattr(namespace, self.dest, None) is not None:
+            parser.error(f"{option_string} given twice ({getattr(namespace, self.dest)}, {values}): give one")
+        setattr(namespace, self.dest, values)
+
+
 def _common(sp):
     sp.add_argument("--model", default="paper_4dof",
                     help="model name in mgtool.models or path to a .py file (default paper_4dof)")
-    sp.add_argument("--params", metavar="FILE.toml", help="parameter file ([params] table, SI units)")
+    sp.add_argument("--params", metavar="FILE.toml", action=_Once,
+                    help="parameter file ([params] table, SI units)")
     sp.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                     help="override a parameter (SI units); repeatable")
     sp.add_argument("--json", metavar="PATH",
@@ -152,7 +162,8 @@ def solver_options(args):
     try:
         return SolverOptions(method=args.method, rtol=args.rtol, atol=args.atol, **extra)
     except ValueError as e:
-        raise ParameterError(f"--solver: {e}") from None
+        bad = next((k for k in ("rtol", "atol") if f"option {k} =" in str(e)), None)
+        raise ParameterError(f"{'--' + bad if bad else '--solver'}: {e}") from None
 
 
 OUTPUT_OPTIONS = ("json", "plot", "save_params", "out")
@@ -185,11 +196,69 @@ def check_output_path(path: str, option: str) -> None:
                 from None
 
 
+def check_plot_path(path: str, option: str = "--plot") -> None:
+    """A figure file type matplotlib writes, checked before the work."""
+    from matplotlib.backend_bases import FigureCanvasBase
+    kinds = FigureCanvasBase.get_supported_filetypes()
+    ext = Path(path).suffix.lower().lstrip(".")
+    if ext not in kinds:
+        raise ParameterError(f"{option} {path}: {'no file type' if not ext else f'file type {ext!r} unknown'}; "
+                             f"give a name ending in one of {', '.join('.' + k for k in sorted(kinds))}")
+
+
+#: local worker processes per CPU at most: more share the same cores (no
+#: faster) and multiply the memory (each holds the compiled model)
+WORKERS_PER_CPU = 4
+
+
 def _check_outputs(args):
-    for name in OUTPUT_OPTIONS:
+    """The output paths and process counts of a command, before any work:
+    each path writable and named, no two options on one file, a figure type
+    matplotlib writes, ``--workers`` within what the machine can run."""
+    seen = {}
+    for name in OUTPUT_OPTIONS + ("out_dir",):
         v = getattr(args, name, None)
-        if v:
-            check_output_path(v, "--" + name.replace("_", "-"))
+        if v is None:
+            continue
+        opt = "--out" if name == "out_dir" else "--" + name.replace("_", "-")
+        if not str(v).strip():
+            raise ParameterError(f"{opt} {v!r}: empty; give a {'folder' if name == 'out_dir' else 'file'} name")
+        if name == "out_dir":
+            check_output_dir(v, opt)
+            continue
+        check_output_path(v, opt)
+        if name == "plot":
+            check_plot_path(v, opt)
+        if v != "-":
+            key = Path(v).resolve()
+            if key in seen:
+                raise ParameterError(f"{seen[key]} and {opt} name the same file {v}: one would overwrite the other")
+            seen[key] = opt
+    w = getattr(args, "workers", None)
+    if w is not None:
+        import os
+        cap = WORKERS_PER_CPU * (os.cpu_count() or 1)
+        if not (isinstance(w, int) and 1 <= w <= cap):
+            raise ParameterError(f"--workers {w}: allowed 1..{cap} on this machine ({WORKERS_PER_CPU} per CPU; "
+                                 f"more share the same cores and multiply the memory)")
+
+
+def check_output_dir(path: str, option: str) -> None:
+    """An output folder: an existing writable folder, or one that can be
+    made (its nearest existing ancestor a writable folder)."""
+    p = Path(path)
+    if p.exists() and not p.is_dir():
+        raise ParameterError(f"{option} {path}: exists and is not a folder")
+    probe_in = p.absolute()
+    while not probe_in.exists():  # the folders are made: the nearest existing one must take them
+        probe_in = probe_in.parent
+    if not probe_in.is_dir():
+        raise ParameterError(f"{option} {path}: {probe_in} is not a folder")
+    try:
+        with tempfile.NamedTemporaryFile(dir=probe_in, prefix=".mgtool-probe-"):
+            pass
+    except OSError as e:
+        raise ParameterError(f"{option} {path}: the folder {probe_in} is not writable ({e.strerror})") from None
 
 
 def _setup(args):

@@ -1,0 +1,120 @@
+"""Edges of the command line found by a hostile-input audit: tolerances
+outside what the solver can mean, repeated or conflicting options, empty
+or shared output paths, figure types, worker counts, output errors (a full
+disk, a closed pipe).  Each: exit 2 (or 1 for an output error) and one line
+naming the option and what is allowed, before any work; no traceback."""
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from mgtool.cli import main
+from mgtool.cli.common import _check_outputs
+from mgtool.errors import ParameterError
+from mgtool.loading import load_model
+from mgtool.params import parse_assignments
+from mgtool.simulate import SolverOptions
+from mgtool.steady import steady_state
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _one_line_error(capsys, needles):
+    err = capsys.readouterr().err
+    assert err.startswith("mgtool: error: ") and err.count("\n") == 1, err
+    for n in needles:
+        assert n in err, (n, err)
+
+
+@pytest.mark.parametrize("kw,needles", [
+    ({"rtol": 1e10}, ["rtol", "1e-15, 0.001"]),
+    ({"rtol": float("inf")}, ["rtol", "inf"]),
+    ({"rtol": 1e-16}, ["rtol", "1e-15"]),
+    ({"atol": 1.0}, ["atol", "0.001"]),
+    ({"event_tol": float("nan")}, ["event_tol", "nan"]),
+    ({"angle_scale": float("inf")}, ["angle_scale", "inf", "> 0"]),
+])
+def test_solver_options_outside_their_range(kw, needles):
+    with pytest.raises(ValueError) as e:
+        SolverOptions(**kw)
+    for n in needles:
+        assert n in str(e.value), (n, str(e.value))
+
+
+def test_tolerances_at_the_edges_of_the_range_are_taken():
+    SolverOptions(rtol=1e-3, atol=1e-3)
+    SolverOptions(rtol=1e-15)
+
+
+@pytest.mark.parametrize("argv,needles", [
+    (["simulate", "--rtol", "1e10"], ["--rtol", "1e+10", "0.001"]),
+    (["simulate", "--atol", "1e300"], ["--atol", "0.001"]),
+    (["simulate", "--set", "J_l=1e-3", "--set", "J_l=3e-4"], ["J_l", "twice"]),
+    (["simulate", "--set", "J_l=3e-4=5"], ["'J_l=3e-4=5'", "one NAME=VALUE"]),
+    (["simulate", "--set", "j_l=5e-4"], ["did you mean 'J_l'"]),
+    (["simulate", "--params", "a.toml", "--params", "b.toml"], ["--params", "twice"]),
+    (["simulate", "--json", ""], ["--json", "empty"]),
+    (["simulate", "--plot", "orbit.txt"], ["--plot", "'txt'", ".png"]),
+    (["simulate", "--plot", "orbit"], ["--plot", "no file type"]),
+    (["critical", "--workers", "100000"], ["--workers", "100000", "allowed 1.."]),
+    (["periodic", "--tol", "1e300"], ["tol", "1e+300", "(0, 0.01]"]),
+])
+def test_bad_options_are_one_line_before_any_work(capsys, argv, needles):
+    assert main(argv) == 2
+    _one_line_error(capsys, needles)
+
+
+def test_two_options_on_one_file(tmp_path, capsys):
+    f = tmp_path / "a.png"
+    assert main(["simulate", "--json", str(f), "--plot", str(f)]) == 2
+    _one_line_error(capsys, ["--json", "--plot", "same file"])
+    assert not f.exists()
+
+
+def test_output_folder_checks(tmp_path):
+    ns = argparse.Namespace(out_dir=str(tmp_path / "new" / "deeper"))
+    _check_outputs(ns)  # made by the command: its nearest existing folder is writable
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(ParameterError, match="not a folder"):
+        _check_outputs(argparse.Namespace(out_dir=str(tmp_path / "file")))
+    with pytest.raises(ParameterError, match="empty"):
+        _check_outputs(argparse.Namespace(out_dir=""))
+
+
+def test_parameter_names_close_in_case_first():
+    with pytest.raises(ParameterError, match="did you mean 'J_l'"):
+        parse_assignments(["j_l=5e-4"], load_model("paper_4dof").parameters)
+
+
+def test_steady_state_tolerance_range():
+    m = load_model("paper_4dof")
+    for tol in (1e300, 0.5, float("nan"), 0.0):
+        with pytest.raises(ParameterError, match="tol"):
+            steady_state(m, m.default_params(), tol=tol)
+
+
+def _mgtool(*args, **kw):
+    return subprocess.run([sys.executable, "-m", "mgtool", *args], capture_output=True, text=True,
+                          timeout=180, cwd=ROOT, **kw)
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full")
+def test_a_full_disk_is_one_line_naming_the_file():
+    r = _mgtool("modal", "--json", "/dev/full")
+    assert r.returncode == 1
+    assert r.stderr.strip().splitlines()[-1] == "mgtool: failed: cannot read or write /dev/full: No space left on device"
+    assert "Traceback" not in r.stderr
+
+
+def test_a_closed_pipe_ends_quietly():
+    with subprocess.Popen([sys.executable, "-m", "mgtool", "modal", "--json", "-"], cwd=ROOT,
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE) as p:
+        p.stdout.close()  # the reader has gone before the result is written (| true)
+        err = p.stderr.read().decode()
+        code = p.wait(timeout=120)
+    assert code == 141
+    assert "Traceback" not in err and "BrokenPipe" not in err, err
