@@ -94,6 +94,10 @@ def model_module(spec: str = DEFAULT_MODEL) -> ModuleType:
             sys.modules.pop(name, None)
             raise ModelError(f"model file {spec} does not import: {_where(e, {real})}: "
                              f"{_describe(e)}") from None
+        except SystemExit as e:  # sys.exit() in the file: a model file must not end the program
+            sys.modules.pop(name, None)
+            raise ModelError(f"model file {spec} called sys.exit({e.code!r}) while it was imported; "
+                             f"a model file defines build() and returns") from None
     else:
         full = f"mgtool.models.{spec}"
         try:
@@ -202,6 +206,9 @@ def load_model(spec: str = DEFAULT_MODEL, **options):
     except Exception as e:  # the model's own code: report where, without a traceback
         raise ModelError(f"model {spec!r}: build() failed at {_where(e, files)}: "
                          f"{_describe(e)}") from None
+    except SystemExit as e:
+        raise ModelError(f"model {spec!r}: build() called sys.exit({e.code!r}); it must return a "
+                         f"HybridModel") from None
     if not isinstance(model, HybridModel):
         raise ModelError(f"model {spec!r}: build() returned {type(model).__name__}, not a "
                          f"HybridModel (end build() with `return b.build()` of a ModelBuilder)")

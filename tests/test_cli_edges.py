@@ -118,3 +118,14 @@ def test_a_closed_pipe_ends_quietly():
         code = p.wait(timeout=120)
     assert code == 141
     assert "Traceback" not in err and "BrokenPipe" not in err, err
+
+
+@pytest.mark.parametrize("source,needle", [
+    ("import sys\nsys.exit(3)\n", "called sys.exit(3) while it was imported"),
+    ("import sys\ndef build():\n    sys.exit(4)\n", "build() called sys.exit(4)"),
+])
+def test_a_model_file_that_calls_sys_exit(tmp_path, capsys, source, needle):
+    f = tmp_path / "exits.py"
+    f.write_text(source)
+    assert main(["modal", "--model", str(f)]) == 2
+    _one_line_error(capsys, [needle])
