@@ -251,6 +251,49 @@ def _critical(J, kind):
     return abs(z) - 1.0, complex(z)
 
 
+#: continuation steps at most (each is a few shootings of the orbit, 1-3 s
+#: for paper_4dof): together with the step halvings (at most
+#: log2(ds_max / ds_min) per step) this bounds every continuation
+MAX_STEPS = 5000
+#: period in mesh cycles at most for shooting and continuation: the
+#: monodromy of k cycles costs k times one (0.3 s each for paper_4dof); the
+#: bifurcation studies use k <= 8
+MAX_K = 64
+
+
+def check_continuation(base: ParameterSet, param: str, start: float, stop: float, *, k: int = 1,
+                       ds: float = 0.02, ds_min: float = 1e-5, ds_max: float = 0.1, max_steps: int = 200,
+                       tol: float = 1e-9) -> None:
+    """Raise :class:`ParameterError` for arguments of :func:`continue_orbit`
+    that it could not honour: an unknown or whole-number parameter, a range
+    outside the parameter's, steps outside ``0 < ds_min <= ds <= ds_max <= 1``
+    (arclength in units of the range ``|stop - start|``: ``ds = 1`` would
+    cross it in one step), ``k`` or ``max_steps`` beyond :data:`MAX_K`,
+    :data:`MAX_STEPS`."""
+    if param not in base:
+        raise ParameterError(f"unknown continuation parameter {param!r}; parameters: {', '.join(base)}")
+    spec = base.specs[param]
+    if spec.integer:
+        raise ParameterError(f"continuation parameter {param!r} is a whole number (range {spec.range_text()}): "
+                             f"continuation moves it continuously; continue in another parameter at each N")
+    if not (math.isfinite(start) and math.isfinite(stop)) or stop == start:
+        raise ParameterError(f"continuation range {start:g}:{stop:g} {spec.unit}: give finite start != stop")
+    spec.check(start), spec.check(stop)
+    for name, v in (("ds", ds), ("ds_min", ds_min), ("ds_max", ds_max)):
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and 0 < v <= 1):
+            raise ParameterError(f"{name} = {v!r} is outside the allowed range (0, 1] (arclength in units of "
+                                 f"the range |stop - start| = {abs(stop - start):g} {spec.unit}: 1 crosses it "
+                                 f"in one step)")
+    if not ds_min <= ds <= ds_max:
+        raise ParameterError(f"ds = {ds:g} is outside [ds_min, ds_max] = [{ds_min:g}, {ds_max:g}] (arclength in "
+                             f"units of the range |stop - start| = {abs(stop - start):g} {spec.unit})")
+    for name, v, top in (("k", k, MAX_K), ("max_steps", max_steps, MAX_STEPS)):
+        if int(v) != v or not 1 <= v <= top:
+            raise ParameterError(f"{name} = {v!r} is outside the allowed range 1..{top} (a whole number)")
+    if not (math.isfinite(tol) and tol > 0):
+        raise ParameterError(f"tol = {tol!r}: give a finite number > 0")
+
+
 def continue_orbit(model, base: ParameterSet, param: str, start: float, stop: float, *, k: int = 1,
                    ds: float = 0.02, ds_min: float = 1e-5, ds_max: float = 0.1, max_steps: int = 200,
                    tol: float = 1e-9, y0=None, tangent_y=None, solver: PeriodicSolver | None = None,
@@ -266,6 +309,9 @@ def continue_orbit(model, base: ParameterSet, param: str, start: float, stop: fl
     Corrector: chord Newton on ``G = 0`` plus the arclength condition, at most
     6 iterations; on failure the step is halved (down to ``ds_min``), after
     an easy step (<= 3 iterations) it grows by 1.5 (up to ``ds_max``).
+    Bounded: at most ``max_steps`` steps (<= :data:`MAX_STEPS`), each with at
+    most ``log2(ds / ds_min)`` halvings; :func:`check_continuation` refuses
+    bad arguments before the first shooting.
     Bifurcations: a change in the number of multipliers outside the unit
     circle between two points, classified by the crossing multiplier,
     located by the secant method on ``|mu_crit| - 1`` along the arclength.
@@ -274,8 +320,8 @@ def continue_orbit(model, base: ParameterSet, param: str, start: float, stop: fl
     :func:`switch_at_period_doubling`).
     """
     ps = solver or PeriodicSolver(model)
-    if stop == start:
-        raise ParameterError("continuation range is empty: start == stop")
+    check_continuation(base, param, start, stop, k=k, ds=ds, ds_min=ds_min, ds_max=ds_max,
+                       max_steps=max_steps, tol=tol)
     if y0 is None:
         orb = ps.shoot(base.replace(**{param: float(start)}), k=k, transient_cycles=30)
         y0 = orb.y

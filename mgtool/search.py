@@ -248,24 +248,47 @@ def _search(ev, hist, lo, hi, log, name, xtol, ftol, max_iter, max_extrapolation
 
 def _no_root(hist, lo, hi, name, result):
     """The result of a search that found no sign change of the defined margin."""
+    status, bracket, message = _no_root_text(hist, lo, hi, name)
+    return result(math.nan, bracket, False, message, status)
+
+
+def _no_root_text(hist, lo, hi, name, unit: str = "", value_unit: str = ""):
+    """``(status, bracket, message)`` of a search without a sign change; the
+    parameter values carry ``unit`` and the margin values ``value_unit``
+    where given (:func:`explain`)."""
+    u = f" {unit}" if unit else ""
+    vu = f" {value_unit}" if value_unit else ""
     good = [(q, v) for q, v in _sorted_in_range(hist, lo, hi) if not math.isnan(v)]
-    seen = ", ".join(f"{q:.4g}: {v:.4g}" for q, v in sorted(hist))
+    seen = ", ".join(f"{q:.4g}{u}: {v:.4g}{vu}" for q, v in sorted(hist))
     if not good:
-        return result(math.nan, (lo, hi), False,
-                      f"{name} is undefined at every value evaluated in {lo:g}:{hi:g} "
-                      f"(its point does not exist there)", "undefined")
+        return ("undefined", (lo, hi), f"{name} is undefined at every value evaluated in {lo:g}:{hi:g}{u} "
+                                       f"(its point does not exist there)")
     sign = "positive" if good[0][1] > 0 else "negative"
     edges = _edges(hist, lo, hi)
     if edges:
         (qd, vd), qu = min(edges, key=lambda e: abs(e[0][1]))
         a, b = sorted((qd, qu))
-        return result(math.nan, (a, b), False,
-                      f"{name} stays {sign} where defined and is {vd:.4g} at {qd:.6g}, its last defined "
-                      f"value before it becomes undefined at {qu:.6g} (edge of the defined region, "
-                      f"not a sign change; margins seen: {seen})", "edge_of_defined_region")
-    return result(math.nan, (lo, hi), False,
-                  f"{name} has no zero in {lo:g}:{hi:g}: it stays {sign} (margins seen: {seen})",
-                  "no_sign_change")
+        return ("edge_of_defined_region", (a, b),
+                f"{name} stays {sign} where defined and is {vd:.4g}{vu} at {qd:.6g}{u}, its last defined "
+                f"value before it becomes undefined at {qu:.6g}{u} (edge of the defined region, "
+                f"not a sign change; margins seen: {seen})")
+    return ("no_sign_change", (lo, hi),
+            f"{name} has no zero in {lo:g}:{hi:g}{u}: it stays {sign} (margins seen: {seen})")
+
+
+def explain(cv: CriticalValue, lo: float, hi: float, unit: str = "", value_unit: str = "") -> str:
+    """The message of ``cv`` (a search over ``lo:hi``) with the parameter
+    values in ``unit`` and the searched values in ``value_unit``: the same
+    text as ``cv.message`` for a search without a sign change, with units."""
+    if cv.status in ("undefined", "no_sign_change", "edge_of_defined_region"):
+        return _no_root_text(list(cv.history), lo, hi, cv.name, unit, value_unit)[2]
+    if cv.status == "budget_exhausted":
+        u = f" {unit}" if unit else ""
+        br = _sign_bracket(list(cv.history), lo, hi)
+        where = (f"last bracket {br[0][0]:.6g}..{br[1][0]:.6g}{u}" if br is not None else
+                 "no sign change bracketed yet")
+        return f"{cv.name}: {cv.evaluations} evaluations made; {where}"
+    return cv.message
 
 
 class _Undefined(Exception):

@@ -38,6 +38,19 @@ on the lines ``l / span``; each line is labelled in orders of every mesh and
 shaft frequency (:meth:`OrderSpectrum.label`: ``"2 f_mesh2 - 1
 f_intermediate_shaft"``).
 
+Resolution.  The quadrature is exact for the interpolant only while a line
+turns little over a piece: ``nodes``-point Gauss-Legendre integrates
+``exp(i a x)`` on ``[-1, 1]`` to 3e-9 up to ``a = 2.0`` rad (6 nodes).  On
+a grid of ``G`` pieces per period the pieces form a lattice, and a line
+``n`` far above ``2 G / pi`` picks up the strong low harmonics and the mean
+from ``n - j G`` (at ``G = 2048``, harmonic 59392 = 29 x 2048 showed 509 N
+for a force whose range is 197 N).  :func:`mesh_force_spectrum` and
+:func:`order_spectrum` therefore refine the grid to
+:func:`grid_for_lines` for the highest line asked, and
+:func:`fourier_integrals` refuses lines its pieces do not resolve.  The work
+(lines x quadrature points) and the memory are bounded up front
+(:data:`WORK_BUDGET`, :data:`MEMORY_BUDGET`, :func:`spectrum_cost`).
+
 Amplitudes are single-sided: a component ``a cos(2 pi n f_m t + phi)`` has
 amplitude ``a`` (N); the line at 0 Hz is the mean.
 """
@@ -55,6 +68,83 @@ from .simulate import _quintic_basis
 
 from .errors import MgtoolError, ParameterError
 from .model import ND
+
+#: memory a spectrum may hold (bytes): the re-integrated samples, the
+#: quadrature points and the plot samples (docs/modal.md, "Budgets")
+MEMORY_BUDGET = 2e9
+#: work of the Fourier integrals at most: lines x quadrature points (one
+#: complex multiply-add each, about 2 ns: 5e9 is about 10 s on one core)
+WORK_BUDGET = 5e9
+#: accuracy asked of the Gauss-Legendre rule for one line on one piece:
+#: the error of ``exp(i a x)`` on ``[-1, 1]``, relative to the piece length
+QUADRATURE_TOL = 3e-9
+#: bytes per quadrature or plot point of :func:`resample` for ``nx`` states
+#: (times, weights, basis, the interpolated states and their end values,
+#: the complex phases): about ``8 (8 nx + 16)``
+def _bytes_per_point(nx: int) -> int:
+    return 8 * (8 * nx + 16)
+
+
+def bytes_per_sample(nx: int) -> int:
+    """Bytes per recorded sample of a solution with ``nx`` states (measured:
+    0.2 MB per mesh cycle of about 270 samples for the 8 states of
+    paper_4dof, about 12 arrays of the state size)."""
+    return 8 * 12 * nx
+
+
+@lru_cache(maxsize=None)
+def max_piece_phase(nodes: int = 6) -> float:
+    """Largest phase ``a`` (rad) of a line over half a quadrature piece for
+    which the ``nodes``-point Gauss-Legendre rule integrates ``exp(i a x)``
+    on ``[-1, 1]`` to :data:`QUADRATURE_TOL` (2.0 rad for 6 nodes)."""
+    x, w = np.polynomial.legendre.leggauss(int(nodes))
+
+    def err(a):
+        return abs(np.sum(w * np.exp(1j * a * x)) - 2 * math.sin(a) / a) / 2
+    a = 1e-3
+    while err(a * 1.01) <= QUADRATURE_TOL:
+        a *= 1.01
+    return a
+
+
+def resolved_lines(piece: float, span: float, nodes: int = 6) -> int:
+    """Highest line ``l`` (frequency ``l / span``) that pieces of length at
+    most ``piece`` (s) resolve: ``pi l piece / span <= max_piece_phase(nodes)``.
+    Above it the rule aliases the strong low harmonics (and the mean) onto
+    lines near multiples of ``span / piece`` (e.g. harmonic 59392 = 29 x 2048
+    of a 2048-point grid)."""
+    return int(math.floor(max_piece_phase(nodes) * span / (math.pi * piece)))
+
+
+def grid_for_lines(n_lines: int, cycles: int, nodes: int = 6) -> int:
+    """Grid points per cycle (a span of ``cycles`` cycles) whose pieces resolve
+    lines ``0 .. n_lines`` (:func:`resolved_lines`)."""
+    return int(math.ceil(math.pi * n_lines / (cycles * max_piece_phase(nodes)) * (1 + 1e-9)))
+
+
+def spectrum_cost(n_lines: int, cycles: int, grid_points: int, plot_points: int, nx: int,
+                  nodes: int = 6) -> dict:
+    """Estimated work and memory of a line spectrum over ``cycles`` cycles:
+    ``lines``, quadrature ``points`` (``nodes`` per grid piece), ``work``
+    (lines x points), ``bytes`` (samples, quadrature and plot points) and the
+    limits :data:`WORK_BUDGET`, :data:`MEMORY_BUDGET`."""
+    samples = cycles * grid_points
+    points = nodes * samples
+    nbytes = samples * bytes_per_sample(nx) + (points + plot_points) * _bytes_per_point(nx)
+    return {"lines": n_lines + 1, "points": points, "work": (n_lines + 1) * points, "bytes": nbytes,
+            "work_budget": WORK_BUDGET, "memory_budget": MEMORY_BUDGET}
+
+
+def check_spectrum_cost(cost: dict) -> str | None:
+    """Why a spectrum of this :func:`spectrum_cost` is refused, or ``None``."""
+    if cost["bytes"] > cost["memory_budget"]:
+        return (f"it would hold ~{cost['bytes'] / 1e9:.3g} GB (budget {cost['memory_budget'] / 1e9:g} GB: "
+                f"re-integrated samples, {cost['points']:.3g} quadrature points and the plot samples)")
+    if cost["work"] > cost["work_budget"]:
+        return (f"its Fourier integrals would take ~{cost['work']:.3g} point-line products "
+                f"({cost['lines']:.3g} lines x {cost['points']:.3g} quadrature points; budget "
+                f"{cost['work_budget']:.3g}, about 10 s on one core)")
+    return None
 
 
 # ------------------------------------------------------------------ generic DFT
@@ -309,6 +399,18 @@ def fourier_integrals(solution, output: str, t0: float, span: float, n_lines: in
     a, b = cuts[:-1], cuts[1:]
     keep = b - a > 1e-15 * span
     a, b = a[keep], b[keep]
+    top = resolved_lines(float(np.max(b - a)), span, nodes)
+    if int(n_lines) > top:
+        raise ParameterError(
+            f"n_lines = {n_lines}: the solution's longest piece {float(np.max(b - a)):.3g} s resolves "
+            f"lines up to {top} of this span ({nodes}-point Gauss-Legendre, {QUADRATURE_TOL:g} "
+            f"accurate while a line turns <= {max_piece_phase(nodes):.3g} rad over half a piece); "
+            f"higher lines would alias the strong low harmonics: record the solution on a finer grid")
+    work = (int(n_lines) + 1) * a.size * int(nodes)
+    if work > WORK_BUDGET:
+        raise ParameterError(f"n_lines = {n_lines}: {int(n_lines) + 1} lines x {a.size * int(nodes)} "
+                             f"quadrature points = {work:.3g} products, more than the budget "
+                             f"{WORK_BUDGET:.3g} (about 10 s): ask fewer lines or a shorter span")
     xg, wg = np.polynomial.legendre.leggauss(int(nodes))
     tt = (0.5 * (a + b)[:, None] + 0.5 * (b - a)[:, None] * xg[None, :]).ravel()
     ww = (0.5 * (b - a)[:, None] * wg[None, :]).ravel()
@@ -387,7 +489,15 @@ def mesh_force_spectrum(model, ss, n_harmonics: int = 64, points_per_period: int
         Gauss-Legendre points per smooth piece.
     grid_points : int
         Solver grid points per mesh period of the re-integration
-        (:func:`refine`) that the coefficients are computed from.
+        (:func:`refine`) that the coefficients are computed from; raised to
+        :func:`grid_for_lines` where the highest harmonic needs shorter
+        pieces (above ~1300 harmonics with 6 nodes).
+
+    Raises
+    ------
+    ParameterError
+        Bad counts, or a spectrum over :data:`MEMORY_BUDGET` /
+        :data:`WORK_BUDGET` (:func:`spectrum_cost`).
 
     Returns
     -------
@@ -405,6 +515,14 @@ def mesh_force_spectrum(model, ss, n_harmonics: int = 64, points_per_period: int
     K = int(round(span / T))
     if K < 1 or abs(span - K * T) > 1e-9 * span:
         raise MgtoolError(f"the analysed span {span:.9g} s is not a whole number of mesh periods {T:.9g} s")
+    # pieces short enough for the highest line (more grid points than the
+    # default only for more than ~1300 harmonics)
+    grid_points = max(int(grid_points), grid_for_lines(K * int(n_harmonics), K, nodes))
+    why = check_spectrum_cost(spectrum_cost(K * int(n_harmonics), K, grid_points, K * int(points_per_period),
+                                            model.nx, nodes))
+    if why:
+        raise ParameterError(f"n_harmonics = {n_harmonics}, points_per_period = {points_per_period} over "
+                             f"{K} mesh period(s): {why}")
     sol = refine(model, ss, grid_points)
     if abs(sol.t[-1] - t0 - span) > 1e-9 * span:
         raise MgtoolError(f"the refined run ends at {sol.t[-1]:.12g} s, not at the section "
@@ -660,6 +778,11 @@ def order_spectrum(model, ss, mesh: str | int = 0, n_orders: int = 20, points_pe
             f"whole train periods for a spectrum in orders of every mesh")
     P = k0 // tp.section_cycles
     t0 = float(sol.t[0])
+    n_lines = int(n_orders) * int(tp.cycles[mesh]) * P
+    grid_points = max(int(grid_points), grid_for_lines(n_lines, k0, nodes))
+    why = check_spectrum_cost(spectrum_cost(n_lines, k0, grid_points, k0 * int(points_per_cycle), model.nx, nodes))
+    if why:
+        raise ParameterError(f"n_orders = {n_orders} over {P} train period(s) ({k0} cycles of {sec!r}): {why}")
     sol = refine(model, ss, grid_points)
     span = float(sol.t[-1] - t0)
     cycles = {n: int(c) * P for n, c in tp.cycles.items()}

@@ -8,21 +8,36 @@ import math
 from ..errors import ParameterError
 from .common import _common, _setup, int_at_least, parse_pair, positive_float, register
 
+#: largest --ds (the library's ds_max of continue_orbit: steps grow to it)
+DS_MAX = 0.1
+
 
 def cmd_continue(args):
     from ..bifurcation import continue_orbit
     from ..periodic import PeriodicSolver
     from ..progress import activity
     from ..report import write_json
+    from ..bifurcation import MAX_K, MAX_STEPS, check_continuation
+    from .tspdr import check_search_parameter
     model, p, opts = _setup(args)
     lo, hi = parse_pair(args.range, increasing=False)
-    if args.param not in p:
-        raise ParameterError(f"unknown continuation parameter {args.param!r}; parameters: {', '.join(p)}")
+    check_search_parameter(p, args.param, what="continuation")
     p.specs[args.param].check(lo), p.specs[args.param].check(hi)
+    unit = p.specs[args.param].unit
+    if args.ds > DS_MAX:
+        raise ParameterError(f"--ds {args.ds:g} is outside the allowed range (0, {DS_MAX:g}]: the arclength "
+                             f"step is in units of the range |STOP - START| = {abs(hi - lo):g} {unit} (1 would "
+                             f"cross it in one step) and grows to at most {DS_MAX:g}")
+    if args.k > MAX_K:
+        raise ParameterError(f"--k {args.k} is outside the allowed range 1..{MAX_K}: the monodromy of k mesh "
+                             f"cycles costs k shootings of one at every step")
+    if args.max_steps > MAX_STEPS:
+        raise ParameterError(f"--max-steps {args.max_steps} is outside the allowed range 1..{MAX_STEPS} "
+                             f"(each step shoots the orbit a few times, 1-3 s)")
+    check_continuation(p, args.param, lo, hi, k=args.k, ds=args.ds, ds_max=DS_MAX, max_steps=args.max_steps)
     with activity(f"continue: {args.param} from {lo:g} to {hi:g}", enabled=not args.no_progress):
         br = continue_orbit(model, p, args.param, lo, hi, k=args.k, ds=args.ds, max_steps=args.max_steps,
                             solver=PeriodicSolver(model, opts))
-    unit = p.specs[args.param].unit
     print(f"{len(br.points)} orbits from {args.param} = {br.points[0].value:.6g} to "
           f"{br.points[-1].value:.6g} {unit}; {br.message}")
     for b in br.bifurcations:
@@ -59,11 +74,13 @@ def cmd_continue(args):
 def add(sub, common):
     sp = sub.add_parser("continue", help="pseudo-arclength continuation of the periodic orbit")
     _common(sp)
-    sp.add_argument("--param", required=True, help="continuation parameter")
+    sp.add_argument("--param", required=True, help="continuation parameter (one that varies continuously)")
     sp.add_argument("--range", required=True, help="START:STOP of the parameter (SI)")
-    sp.add_argument("--k", type=int_at_least(1), default=1, help="period in mesh cycles (default 1)")
+    sp.add_argument("--k", type=int_at_least(1), default=1, help="period in mesh cycles (default 1, at most 64)")
     sp.add_argument("--ds", type=positive_float, default=0.02,
-                    help="initial arclength step (scaled, default 0.02)")
-    sp.add_argument("--max-steps", type=int_at_least(1), default=200, help="continuation steps (default 200)")
+                    help="initial arclength step in units of the range |STOP - START| (default 0.02, "
+                         "allowed (0, 0.1])")
+    sp.add_argument("--max-steps", type=int_at_least(1), default=200,
+                    help="continuation steps (default 200, at most 5000)")
     sp.add_argument("--plot", metavar="PATH.png", help="largest multiplier modulus along the branch")
     sp.set_defaults(func=cmd_continue)

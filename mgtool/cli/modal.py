@@ -18,8 +18,14 @@ from __future__ import annotations
 
 import math
 
-from ..errors import ParameterError
-from .common import register
+from ..errors import OperatingPointError, ParameterError
+from .common import int_at_least, positive_float, register
+
+#: largest constant mesh stiffness of ``modal --stiffness VALUE``, relative
+#: to the mesh's exact mean stiffness: the static deflection load / k and the
+#: eigenvalues of the other bodies are lost in 16-digit rounding well before
+#: 1e16 times (``--stiffness 1e30`` found no static equilibrium, 1e308 no SVD)
+MAX_STIFFNESS_RATIO = 1e10
 
 MODAL_UNITS = {
     "modes.frequency": "Hz (undamped natural frequency)",
@@ -99,8 +105,25 @@ def cmd_modal(args):
     data = {"mgtool_version": __version__, "model": model.name, "units": MODAL_UNITS,
             "params": dict(p), "param_units": {k: p.specs[k].unit for k in p}}
     model.check_params(p)
+    if args.target_frequency is None:
+        given = [o for o, v in (("--mode", args.mode), ("--bounds", args.bounds)) if v is not None]
+        if given:
+            raise ParameterError(f"{' and '.join(given)} given without --target-frequency: "
+                                 f"{'they apply' if len(given) > 1 else 'it applies'} only to solving for "
+                                 f"--param at a target frequency; give --target-frequency HZ or leave "
+                                 f"{' and '.join(given)} out")
+    else:
+        _check_inversion_args(args, model, p)
     if args.stiffness is not None:
-        per_mesh_stiffness(model, args.stiffness)  # bad names or levels: exit 2 before any work
+        levels = per_mesh_stiffness(model, args.stiffness)  # bad names or levels: exit 2 before any work
+        for j, m in enumerate(model.meshes):
+            v = levels.get(m.name)
+            top = MAX_STIFFNESS_RATIO * stiffness_levels(model, p, j)["mean"]
+            if isinstance(v, float) and v > top:
+                raise ParameterError(f"--stiffness {args.stiffness}: {v:g} N/m for mesh {m.name!r} is outside the "
+                                     f"allowed range (0, {top:.4g}] N/m ({MAX_STIFFNESS_RATIO:g} times its mean "
+                                     f"stiffness): beyond it the static deflection and the other modes are "
+                                     f"lost in rounding")
     if model.meshes:
         data["stiffness_levels"] = stiffness_levels(model, p)
         data["stiffness_levels_by_mesh"] = {m.name: stiffness_levels(model, p, j)
@@ -112,6 +135,10 @@ def cmd_modal(args):
         levels = [v.strip() for v in args.stiffness_grid.split(",") if v.strip()]
         if not levels:
             raise ParameterError(f"--stiffness-grid {args.stiffness_grid!r}: give levels such as single,double")
+        twice = sorted({v for v in levels if levels.count(v) > 1})
+        if twice:
+            raise ParameterError(f"--stiffness-grid {args.stiffness_grid!r}: {', '.join(twice)} given more than "
+                                 f"once (the combinations would repeat); give each level once")
         combos = stiffness_combinations(model, levels)
         table = []
         for combo in combos:
@@ -137,7 +164,15 @@ def cmd_modal(args):
         unit = p.unit(args.param)
         print(f"model {model.name}: {args.param} for mode {args.mode} at {args.target_frequency:g} Hz")
         for spec in specs:
-            r = invert_parameter(model, p, args.target_frequency, args.mode, args.param, spec, bounds)
+            try:
+                r = invert_parameter(model, p, args.target_frequency, args.mode, args.param, spec, bounds)
+            except OperatingPointError as e:
+                where = (f"--bounds {bounds[0]:g} {bounds[1]:g} {unit}" if bounds else
+                         f"the default range of 4 decades about {p[args.param]:g} {unit}")
+                raise ParameterError(f"--target-frequency {args.target_frequency:g} Hz, --param {args.param}, "
+                                     f"stiffness {spec}: the search over {where} reached values without a "
+                                     f"stable operating point ({e}); give --bounds inside the operating "
+                                     f"range") from None
             q = p.replace(**{args.param: r.value})
             freqs = modal_analysis(model, q, spec).frequencies
             inv[_label(model, spec)] = {
@@ -152,6 +187,25 @@ def cmd_modal(args):
     return 0
 
 
+def _check_inversion_args(args, model, p):
+    """``--target-frequency``, ``--mode``, ``--param``, ``--bounds`` of an
+    inversion, before any work."""
+    from .tspdr import check_search_parameter
+    check_search_parameter(p, args.param, what="inversion")
+    args.mode = 2 if args.mode is None else args.mode
+    n_modes = len(model.free_bodies)
+    if not 1 <= args.mode <= n_modes:
+        raise ParameterError(f"--mode {args.mode} is outside the allowed range 1..{n_modes} (modes of model "
+                             f"{model.name!r}, the rigid-body mode being 1)")
+    if args.bounds is not None:
+        lo, hi = args.bounds
+        unit = p.unit(args.param)
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+            raise ParameterError(f"--bounds {lo:g} {hi:g} {unit}: give finite LO < HI in the unit of "
+                                 f"--param {args.param} ({unit})")
+        p.specs[args.param].check(lo), p.specs[args.param].check(hi)
+
+
 def cmd_spectrum(args):
     from .. import __version__
     from .common import _setup
@@ -161,12 +215,15 @@ def cmd_spectrum(args):
     model, p, opts = _setup(args)
     if args.mesh is not None or len(model.meshes) > 1:
         return _order_spectrum(args, model, p, opts)
-    if args.cycles < 1:
-        raise ParameterError(f"--cycles {args.cycles} must be >= 1")
-    if args.points_per_period < 8:
-        raise ParameterError(f"--points-per-period {args.points_per_period} must be >= 8")
-    if args.harmonics < 1:
-        raise ParameterError(f"--harmonics {args.harmonics} must be >= 1")
+    for opt, v in (("--train-periods", args.train_periods), ("--lines", args.lines)):
+        if v is not None:
+            raise ParameterError(f"{opt} {v}: applies to the spectrum in orders of a train (several meshes, "
+                                 f"or --mesh NAME); model {model.name!r} has one mesh: give --mesh "
+                                 f"{model.meshes[0].name} or leave {opt} out")
+    args.points_per_period = 512 if args.points_per_period is None else args.points_per_period
+    _check_spectrum_budget(model, args.cycles, max(64, args.harmonics), args.points_per_period,
+                           f"--cycles {args.cycles}, --harmonics {args.harmonics}, "
+                           f"--points-per-period {args.points_per_period}")
     ss = steady_state(model, p, opts, analyse_periods=args.cycles)
     sp = mesh_force_spectrum(model, ss, n_harmonics=max(64, args.harmonics),
                              points_per_period=args.points_per_period)
@@ -204,6 +261,21 @@ def cmd_spectrum(args):
     return 0 if ss.periodic else 1
 
 
+def _check_spectrum_budget(model, cycles, lines_per_cycle, plot_points, options: str):
+    """Refuse, before any work, a spectrum over ``cycles`` cycles with
+    ``lines_per_cycle`` lines per cycle that would exceed the memory or work
+    budget of :func:`mgtool.spectrum.spectrum_cost`; ``options`` names the
+    options and values that set it (a period-k motion has k times more
+    cycles: the library checks again once that is known)."""
+    from ..spectrum import check_spectrum_cost, grid_for_lines, spectrum_cost
+    lines = int(math.ceil(cycles * lines_per_cycle))
+    grid = max(2048, grid_for_lines(lines, cycles))
+    why = check_spectrum_cost(spectrum_cost(lines, cycles, grid, cycles * plot_points, model.nx))
+    if why:
+        raise ParameterError(f"{options}: {why}; analyse fewer cycles or ask fewer harmonics "
+                             f"(or fewer --points-per-period)")
+
+
 def _order_spectrum(args, model, p, opts):
     """``mgtool spectrum`` for a train of several meshes (or ``--mesh``): the
     force of every mesh (or the one named) over whole train periods, lines
@@ -216,11 +288,18 @@ def _order_spectrum(args, model, p, opts):
     names = [m.name for m in model.meshes]
     if args.mesh is not None and args.mesh not in names:
         raise ParameterError(f"--mesh {args.mesh!r} is not a mesh of model {model.name!r}; meshes: {', '.join(names)}")
-    if args.train_periods < 1:
-        raise ParameterError(f"--train-periods {args.train_periods} must be >= 1")
-    if args.harmonics < 1:
-        raise ParameterError(f"--harmonics {args.harmonics} must be >= 1")
+    if args.points_per_period is not None:
+        raise ParameterError(f"--points-per-period {args.points_per_period}: applies to the spectrum of one "
+                             f"mesh over mesh periods; the spectrum in orders of a train plots 64 points per "
+                             f"cycle: leave it out")
+    args.train_periods = 1 if args.train_periods is None else args.train_periods
+    args.lines = 20 if args.lines is None else args.lines
     tp = model.train_period(p, operating_speed(model, p))
+    cycles = tp.section_cycles * args.train_periods
+    own = max(int(tp.cycles[n]) for n in ([args.mesh] if args.mesh else names)) * args.train_periods
+    _check_spectrum_budget(model, cycles, args.harmonics * own / cycles, 64,
+                           f"--train-periods {args.train_periods} ({cycles} cycles of "
+                           f"{names[tp.section_mesh]}), --harmonics {args.harmonics}")
     print(f"model {model.name}: train period {tp.seconds:.6g} s = "
           + " = ".join(f"{c} cycles of {n}" for n, c in tp.cycles.items())
           + (f"; {tp.note}" if tp.note else ""))
@@ -266,26 +345,32 @@ def add(sub, common):
                     help="modes for every combination of these levels over the meshes "
                          "(e.g. single,double: 4 combinations for two meshes)")
     sp.add_argument("--plot", metavar="PATH.png", help="mode-shape plot")
-    sp.add_argument("--target-frequency", type=float, metavar="HZ",
+    sp.add_argument("--target-frequency", type=positive_float, metavar="HZ",
                     help="solve for --param such that mode --mode has this frequency")
-    sp.add_argument("--mode", type=int, default=2,
-                    help="mode number, rigid-body mode (0 Hz) = 1 as in the paper (default 2)")
-    sp.add_argument("--param", default="J_l", help="parameter to solve for (default J_l)")
+    sp.add_argument("--mode", type=int_at_least(1), default=None,
+                    help="mode number, rigid-body mode (0 Hz) = 1 as in the paper (default 2); "
+                         "with --target-frequency only")
+    sp.add_argument("--param", default="J_l", help="parameter to solve for (default J_l, kg m^2)")
     sp.add_argument("--bounds", type=float, nargs=2, metavar=("LO", "HI"),
-                    help="search range of --param (default 4 decades either side of its value)")
+                    help="search range of --param in its SI unit (kg m^2 for J_l; default 4 decades "
+                         "either side of its value); with --target-frequency only")
     sp.set_defaults(func=cmd_modal)
     sp = sub.add_parser("spectrum", help="line spectrum of the steady mesh force over whole mesh periods")
     common(sp)
     sp.add_argument("--plot", metavar="PATH.png", help="mesh force in time and frequency domain")
-    sp.add_argument("--cycles", type=int, default=4, help="mesh cycles analysed (default 4)")
-    sp.add_argument("--points-per-period", type=int, default=512,
-                    help="uniform samples per mesh period of the time-domain plot (default 512); "
-                         "the lines are exact Fourier integrals")
-    sp.add_argument("--harmonics", type=int, default=20, help="harmonics reported (default 20)")
+    sp.add_argument("--cycles", type=int_at_least(1), default=4, help="mesh cycles analysed (default 4)")
+    sp.add_argument("--points-per-period", type=int_at_least(8), default=None,
+                    help="uniform samples per mesh period of the time-domain plot (default 512; one mesh "
+                         "only); the lines are Fourier integrals on a grid fine enough for the highest "
+                         "harmonic (docs/modal.md)")
+    sp.add_argument("--harmonics", type=int_at_least(1), default=20,
+                    help="harmonics reported (default 20); memory (2 GB) and work (5e9 point-line "
+                         "products, ~10 s) are bounded up front, e.g. ~3000 harmonics over 4 cycles")
     sp.add_argument("--mesh", default=None, metavar="NAME",
                     help="the force of this mesh, in orders of every mesh and shaft over whole train "
                          "periods (default for a train of several meshes: every mesh)")
-    sp.add_argument("--train-periods", type=int, default=1,
+    sp.add_argument("--train-periods", type=int_at_least(1), default=None,
                     help="train periods analysed for a train of several meshes or --mesh (default 1)")
-    sp.add_argument("--lines", type=int, default=20, help="largest lines listed per mesh (default 20)")
+    sp.add_argument("--lines", type=int_at_least(1), default=None,
+                    help="largest lines listed per mesh, for a train or --mesh (default 20)")
     sp.set_defaults(func=cmd_spectrum)

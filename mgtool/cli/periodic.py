@@ -39,6 +39,12 @@ def periodic_document(orb) -> dict:
 def cmd_periodic(args):
     from ..periodic import PeriodicSolver
     from ..report import write_json
+    from ..bifurcation import MAX_K
+    from ..errors import ParameterError
+    if args.k > MAX_K:
+        raise ParameterError(f"--k {args.k} is outside the allowed range 1..{MAX_K}: the monodromy of k mesh "
+                             f"cycles costs k times one (~0.3 s each for paper_4dof) at every Newton step; "
+                             f"{args.k} would take minutes and its multipliers underflow")
     model, p, opts = _setup(args)
     from ..progress import activity
     ps = PeriodicSolver(model, opts)
@@ -69,7 +75,7 @@ def cmd_periodic(args):
 def add(sub, common):
     sp = sub.add_parser("periodic", help="periodic orbit by shooting, Floquet multipliers, stability")
     common(sp)
-    sp.add_argument("--k", type=int_at_least(1), default=1, help="period in mesh cycles (default 1)")
+    sp.add_argument("--k", type=int_at_least(1), default=1, help="period in mesh cycles (default 1, at most 64)")
     sp.add_argument("--transient", type=int_at_least(0), default=10,
                     help="mesh cycles from the static equilibrium before Newton (default 10)")
     sp.add_argument("--tol", type=positive_float, default=1e-10,

@@ -4,7 +4,28 @@ from __future__ import annotations
 
 import sys
 
+from ..errors import ParameterError
 from .common import _hint_suffix, _setup, int_at_least, register
+
+#: memory the recorded analysed cycles may take (bytes; docs/cli.md, "Budgets")
+MEMORY_BUDGET = 2e9
+
+
+def check_cycles(model, opts, cycles: int, option: str = "--cycles") -> None:
+    """Refuse, before any work, analysed cycles whose recorded samples would
+    exceed :data:`MEMORY_BUDGET`: ``points_per_period`` samples per cycle
+    (plus both sides of every event, counted as 5 % more) of
+    :func:`mgtool.spectrum.bytes_per_sample` each (0.2 MB per cycle for
+    paper_4dof; a period-k motion records k times more)."""
+    from ..spectrum import bytes_per_sample
+    per_cycle = 1.05 * opts.points_per_period * bytes_per_sample(model.nx)
+    top = int(MEMORY_BUDGET // per_cycle)
+    if cycles > top:
+        samples = 1.05 * opts.points_per_period * cycles
+        raise ParameterError(
+            f"{option} {cycles} would record ~{samples:.3g} samples of {model.nx} states "
+            f"(~{cycles * per_cycle / 1e9:.3g} GB); at most {top} cycles fit the {MEMORY_BUDGET / 1e9:g} GB "
+            f"memory budget at points_per_period = {opts.points_per_period}: analyse fewer cycles")
 
 
 def cmd_simulate(args):
@@ -12,6 +33,7 @@ def cmd_simulate(args):
     from ..report import plot_steady, steady_dict, write_json
     from ..simulate import steady_state
     model, p, opts = _setup(args)
+    check_cycles(model, opts, args.cycles)
     with activity("simulate: steady state", enabled=not args.no_progress):
         ss = steady_state(model, p, opts, analyse_periods=args.cycles, max_periods=args.max_periods)
     data = steady_dict(model, ss)
@@ -44,7 +66,8 @@ def add(sub, common):
     common(sp)
     sp.add_argument("--plot", metavar="PATH.png", help="phase orbit of the reduced twist and mesh force")
     sp.add_argument("--cycles", type=int_at_least(1), default=3,
-                    help="mesh cycles analysed after the run-in (default 3)")
+                    help="mesh cycles analysed after the run-in (default 3; at most what fits 2 GB of "
+                         "recorded samples, ~10,000 for paper_4dof)")
     sp.add_argument("--max-periods", type=int_at_least(1), default=3000,
                     help="mesh cycles of run-in at most before giving up (default 3000)")
     sp.add_argument("--save-params", metavar="FILE.toml", help="write the parameter set used")

@@ -3,9 +3,20 @@ from __future__ import annotations
 
 import math
 
-from ..errors import ParameterError
+from ..errors import MgtoolError, ParameterError
 from .common import _common, _setup, int_at_least, parse_pair, positive_float, register
 from .common import unit_interval as _unit_interval
+
+#: seed values of ``critical --scan`` at most: each is a steady state with
+#: its margins (0.3-0.6 s on one core for paper_4dof), so 400 seeds are
+#: about two minutes on two cores before the searches start
+MAX_SCAN = 400
+
+#: an energy fit is reported as poor (a warning in the lines, ``fit_quality``
+#: in the JSON) when its rms log residual exceeds this (the log of the
+#: extrema's energies scatters by more than a factor e^0.3 = 1.35 about the
+#: fitted exponential) or when it grows (decay <= 0: no decaying motion)
+POOR_FIT_RESIDUAL = 0.3
 
 
 def margin_reasons(mg, config) -> dict:
@@ -113,48 +124,132 @@ def cmd_margins(args):
     an = MarginAnalysis(model, opts, config, mesh=args.mesh)
     res = an.margins(p)
     mg, ss = res.margins, res.steady
-    print(f"margins at {', '.join(f'{k}={p[k]:g}' for k in p if k == 'J_l')}: "
-          + "  ".join(f"eta_{k} = {v:.6g}{' (eta_R, rad/s)' if mg.uses_eta_R[k] else ''}"
+    at = ", ".join(f"{k} = {p[k]:g} {p.unit(k)}" for k in p if k == "J_l")
+    print(f"margins{' at ' + at if at else ''}: "
+          + "  ".join(f"eta_{k} = {v:.6g}{' rad/s (eta_R, Eq. 10)' if mg.uses_eta_R[k] else ' [1] (Eq. 9)'}"
                       for k, v in mg.eta.items()))
+    quality = fit_quality(mg, config)
     for label, fit in mg.fits.items():
         if fit is not None:
             print(f"  {label}-pair energy fit: decay {fit.decay:.6g} 1/s over {len(fit.points)} extrema, "
-                  f"rms log residual {fit.residual:.3g}")
+                  f"rms log residual {fit.residual:.3g} [1]")
+            if quality[label]["poor"]:
+                print(f"  warning: the {label}-pair energy fit is poor ({quality[label]['why']}): the margins "
+                      f"from it ({', '.join(f'eta_{k}' for k in quality[label]['margins']) or 'none'}) "
+                      f"mean little")
     for n in mg.notes:
         print(f"  note: {n}")
     if args.json:
-        write_json(margins_document(model, p, config, mg, ss), args.json)
+        doc = margins_document(model, p, config, mg, ss)
+        doc["fit_quality"] = quality
+        doc["units"]["fit_quality.residual"] = "1 (rms of the log energy residual)"
+        doc["units"]["fit_quality.decay"] = "1/s"
+        write_json(doc, args.json)
     return 0
 
 
+def fit_quality(mg, config) -> dict:
+    """Per energy fit: ``poor`` (bool), ``why``, the criterion, its decay and
+    residual, and the margins read from it (:data:`POOR_FIT_RESIDUAL`)."""
+    out = {}
+    criterion = f"poor when the rms log residual > {POOR_FIT_RESIDUAL:g} or the decay <= 0 1/s"
+    for label, fit in mg.fits.items():
+        if fit is None:
+            continue
+        why = []
+        if not (fit.residual <= POOR_FIT_RESIDUAL):
+            why.append(f"rms log residual {fit.residual:.3g} > {POOR_FIT_RESIDUAL:g}")
+        if not (fit.decay > 0):
+            why.append(f"decay {fit.decay:.6g} 1/s <= 0: the energy grows")
+        used = [k for k, (window, *_) in config.points.items() if window == label]
+        out[label] = {"poor": bool(why), "why": "; ".join(why), "criterion": criterion,
+                      "decay": fit.decay, "residual": fit.residual, "margins": used}
+    return out
+
+
+def _margin_names(text: str, config) -> tuple:
+    """``--margins A,B,...`` as a tuple: known names, each once."""
+    names = [n.strip() for n in text.split(",")]
+    allowed = ", ".join(config.points)
+    if any(not n for n in names):
+        raise ParameterError(f"--margins {text!r}: an empty name; give names from {allowed}, comma-separated")
+    bad = [n for n in names if n not in config.points]
+    if bad:
+        raise ParameterError(f"--margins {text!r}: unknown margin(s) {', '.join(bad)}; allowed: {allowed}")
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ParameterError(f"--margins {text!r}: {', '.join(twice)} given more than once; give each margin once")
+    return tuple(names)
+
+
+def check_search_parameter(p, name: str, option: str = "--param", what: str = "search") -> None:
+    """The ``--param`` of a search or continuation: a parameter of the model
+    that varies continuously (a whole-number parameter such as a tooth count
+    has no value between two integers for the search to try)."""
+    if name not in p:
+        raise ParameterError(f"{option} {name!r}: not a parameter of the model; parameters: {', '.join(p)}")
+    spec = p.specs[name]
+    if spec.integer:
+        raise ParameterError(f"{option} {name}: a whole-number parameter (range {spec.range_text()}) cannot "
+                             f"be the {what} parameter: the {what} moves it continuously; run the whole "
+                             f"numbers one by one (--set {name}=N) instead")
+
+
+def _searched_unit(key: str, config) -> str:
+    """Unit of the values a search of margin ``key`` follows (its history):
+    Eq. (10) in rad/s, the orbit-energy Eq. (9) in 1, else the lead time in s."""
+    if key.endswith("_R"):
+        return "rad/s (eta_R)"
+    return "1 (Eq. 9)" if config.energy == "orbit" else "s (lead time t_alteration - t_point)"
+
+
 def cmd_critical(args):
+    from concurrent.futures.process import BrokenProcessPool
+
+    from ..margins import MarginAnalysis, load_for_reading, reading
     from ..progress import bar, callback
     from ..report import write_json
+    from ..search import explain
     from ..tspdr import critical_values
     model, p, opts = _setup(args)
     lo, hi = parse_pair(args.range)
     base = {k: v for k, v in p.items() if v != model.default_params()[k]}
-    names = tuple(args.margins.split(","))
     config, build = _config(args)
+    names = _margin_names(args.margins, config)
+    check_search_parameter(p, args.param)
+    p.specs[args.param].check(lo), p.specs[args.param].check(hi)
     if args.xtol >= 1:
         raise ParameterError(f"--xtol {args.xtol:g}: the relative search tolerance must be < 1")
-    with bar("critical: scan and searches", unit="task", enabled=not args.no_progress) as b:
-        res = critical_values(args.model, base, args.param, lo, hi, names=names,
-                              scan_points=args.scan, xtol=args.xtol, options=opts, config=config,
-                              build_options=build or None, workers=args.workers, mesh=args.mesh,
-                              max_evaluations=args.max_evaluations, progress=callback(b))
+    if args.scan > MAX_SCAN:
+        raise ParameterError(f"--scan {args.scan}: at most {MAX_SCAN} seed values (each is a steady state, "
+                             f"0.3-0.6 s of one core; {args.scan} would take ~{0.5 * args.scan / 60:.0f} min "
+                             f"before the searches): the searches refine between seeds, a few dozen suffice")
+    # what every worker will build: fails here, in one line, before any process starts
+    analysed = load_for_reading(args.model, reading(args.reading), args.marker) if build else model
+    MarginAnalysis(analysed, opts, config, mesh=args.mesh)
+    try:
+        with bar("critical: scan and searches", unit="task", enabled=not args.no_progress) as b:
+            res = critical_values(args.model, base, args.param, lo, hi, names=names,
+                                  scan_points=args.scan, xtol=args.xtol, options=opts, config=config,
+                                  build_options=build or None, workers=args.workers, mesh=args.mesh,
+                                  max_evaluations=args.max_evaluations, progress=callback(b))
+    except BrokenProcessPool:
+        raise MgtoolError("a worker process of the search ended abruptly (killed, out of memory, or a crash "
+                          "in native code); nothing was written: rerun with --workers 1 to see the worker's "
+                          "own error") from None
     unit = res.unit
     for k, cv in res.values.items():
+        vu = _searched_unit(k, config)
         if cv.status == "edge_of_defined_region":
-            print(f"critical {k}: none; {cv.message}")
+            print(f"critical {k}: none; {explain(cv, lo, hi, unit, vu)}")
         elif cv.status == "budget_exhausted":
             print(f"critical {k}: search stopped, budget of --max-evaluations {args.max_evaluations} "
-                  f"spent ({cv.message}); raise --max-evaluations or narrow --range")
+                  f"spent ({explain(cv, lo, hi, unit, vu)}); raise --max-evaluations or narrow --range")
         elif math.isnan(cv.value):
-            print(f"critical {k}: none in range ({cv.status}: {cv.message})")
+            print(f"critical {k}: none in range ({cv.status}: {explain(cv, lo, hi, unit, vu)})")
         else:
             print(f"critical {k}: {args.param} = {cv.value:.6g} {unit} "
-                  f"(bracket {cv.bracket[0]:.6g}..{cv.bracket[1]:.6g}, {len(cv.history)} evaluations)")
+                  f"(bracket {cv.bracket[0]:.6g}..{cv.bracket[1]:.6g} {unit}, {len(cv.history)} evaluations)")
     for k, c in res.consistency.items():
         if k == "count_changes":
             for ch in c:
@@ -183,10 +278,12 @@ def add(sub, common):
     sp = sub.add_parser("critical", help="critical values where the margins vanish (Sect. 3.3)")
     _common(sp)
     _reading_args(sp)
-    sp.add_argument("--param", default="J_l", help="search parameter (default J_l)")
+    sp.add_argument("--param", default="J_l",
+                    help="search parameter, one that varies continuously (default J_l, kg m^2)")
     sp.add_argument("--range", default="5e-5:3e-2", help="LO:HI of the search parameter (SI)")
-    sp.add_argument("--margins", default="A,B,C,D", help="comma-separated margins to search")
-    sp.add_argument("--scan", type=int_at_least(2), default=12, help="seed values on the range (default 12)")
+    sp.add_argument("--margins", default="A,B,C,D", help="comma-separated margins to search, each once")
+    sp.add_argument("--scan", type=int_at_least(2), default=12,
+                    help=f"seed values on the range (default 12, at most {MAX_SCAN}: each is a steady state)")
     sp.add_argument("--xtol", type=positive_float, default=1e-4,
                     help="relative search tolerance, 0 < xtol < 1 (default 1e-4)")
     sp.add_argument("--max-evaluations", type=int_at_least(1), default=60,
