@@ -69,10 +69,14 @@ def cmd_sweep(args):
                                      f"{','.join(compute)}; choose from {', '.join(known)}")
     import time
     t0 = time.perf_counter()
+    before = _stamp(args.out)
     ds = run_sweep(study, args.out, executor=args.executor, workers=args.workers,
                    progress=not args.no_progress, checkpoint=args.checkpoint)
     done, failed, total = ds.attrs["points_done"], ds.attrs["points_failed"], ds.attrs["points_total"]
-    print(f"study written to {args.out}: {done}/{total} points, {failed} failed")
+    if before is not None and before == _stamp(args.out):  # a complete dataset of this study, left as it is
+        print(f"study {args.out} is complete already: {done}/{total} points, {failed} failed; nothing computed")
+    else:
+        print(f"study written to {args.out}: {done}/{total} points, {failed} failed")
     if args.plot:
         dims = [d for d in ds["status"].dims]
         if len(dims) == 2:
@@ -89,6 +93,16 @@ def cmd_sweep(args):
                     "compute": list(compute), "varied": list(study.varied),
                     "wall_time": time.perf_counter() - t0}, args.json)
     return 0 if failed == 0 else 1
+
+
+def _stamp(path):
+    """(inode, size, mtime in ns) of ``path``, None if it does not exist."""
+    import os
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return st.st_ino, st.st_size, st.st_mtime_ns
 
 
 @register

@@ -41,7 +41,8 @@ per-point records, resume, the lock, the dataset), :mod:`~mgtool.sweep.
 executor` (local processes or Dask, worker lifetime, :func:`run_sweep`),
 :mod:`~mgtool.sweep.plots`.  Every public name is re-exported here.
 """
-from .grid import COMPUTE, Axis, Study, parse_axis, parse_range, read_points, sample_points, validate
+from .grid import (COMPUTE, MAX_POINTS, Axis, Study, check_size, model_digest, model_source, parse_axis,
+                   parse_range, read_points, sample_points, validate)
 from .store import (FLOQUET_VARS, FORMAT, MARGIN_VARS, ORBIT_VARS, SPECTRUM_VARS, STEADY_VARS, STRING_VARS,
                     StudyLock, assemble, lock_path, open_study, parts_dir, write_dataset)
 from .point import WARM_RUN, compute_point, compute_run, warm_runs
@@ -50,7 +51,8 @@ from .plots import critical_curves, plot_quantity, plot_regime_map
 
 __all__ = [
     # grid: the study
-    "COMPUTE", "Axis", "parse_axis", "read_points", "sample_points", "parse_range", "Study", "validate",
+    "COMPUTE", "MAX_POINTS", "Axis", "parse_axis", "read_points", "sample_points", "parse_range", "Study",
+    "check_size", "model_source", "model_digest", "validate",
     # point: worker side
     "compute_point", "WARM_RUN", "compute_run", "warm_runs",
     # store: records, lock, dataset

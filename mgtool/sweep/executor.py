@@ -16,8 +16,8 @@ from pathlib import Path
 from ..errors import Interrupted, ParameterError, SearchError
 from .grid import Study, validate
 from .point import _analysis, compute_run, warm_runs
-from .store import (StudyLock, _metadata, _prepare_parts, _read_parts, _write_record, assemble,
-                    write_dataset)
+from .store import (StudyLock, _check_output, _check_parts, _metadata, _prepare_parts, _read_parts,
+                    _write_record, assemble, open_study, write_dataset)
 
 
 def die_with_parent(parent_pid: int | None = None, interval: float = 0.2) -> None:
@@ -145,21 +145,34 @@ def run_sweep(study: Study, out: str | Path, *, executor: str = "local", workers
     xarray.Dataset
         The assembled dataset, also written to ``out``.
 
+        A complete dataset of the same study at ``out`` whose records have
+        been deleted is returned as it is (nothing computed, nothing written).
+
     Raises
     ------
     ParameterError, SearchError
-        Bad study or unreachable scheduler, before any point is computed.
+        Before any point is computed: a bad study (also one above
+        :data:`~mgtool.sweep.grid.MAX_POINTS` points, or margins on a model
+        they cannot read), an unreachable scheduler, an empty ``out``,
+        records or a dataset of another study (or of this study with an
+        edited model file) at ``out``, a file at ``out`` that is not a
+        dataset of mgtool sweep.
     """
     _check_executor(executor)
+    if not str(out).strip() or Path(out).name in ("", ".", ".."):
+        raise ParameterError(f"--out {str(out)!r} is empty or not a file name; give the dataset's path, "
+                             f"e.g. study.nc")
     try:
         import xarray  # noqa: F401
         import h5netcdf  # noqa: F401
     except ImportError:
         raise ParameterError("mgtool sweep needs xarray and h5netcdf: pip install mgtool[sweep]") from None
-    model, p0 = validate(study)
     out = Path(out)
     if not out.parent.is_dir():
         raise ParameterError(f"output directory {out.parent} does not exist")
+    if out.is_dir():
+        raise ParameterError(f"--out {out} is a directory; give the dataset's file name (e.g. study.nc)")
+    model, p0 = validate(study)
     meta = _metadata(study, model, p0)
     lock = StudyLock(out).acquire()  # before the scheduler and the parts: a second sweep stops here
     try:
@@ -170,6 +183,9 @@ def run_sweep(study: Study, out: str | Path, *, executor: str = "local", workers
 
 
 def _run_locked(study, out, meta, lock, executor, workers, progress, checkpoint, client, connect_timeout):
+    _check_parts(study, out, meta)  # the records first: they are what a resume would use
+    if _check_output(study, out, meta):
+        return open_study(out)  # complete, records deleted: nothing to do
     own_client = False
     if client is None and executor != "local" and not executor.startswith("local:"):
         client = connect_dask(executor, connect_timeout)  # fails before any work

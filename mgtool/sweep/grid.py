@@ -1,7 +1,8 @@
 """The definition of a study: grid axes, point lists and Monte-Carlo
 samples (all SI), the quantities to compute, and the :class:`Study` that
-holds them with its fingerprint; :func:`validate` checks a study against its
-model before any work starts."""
+holds them with its fingerprint (which covers the model file's content,
+:func:`model_digest`); :func:`validate` checks a study against its model
+before any work starts, its size (:data:`MAX_POINTS`) first."""
 from __future__ import annotations
 
 import csv
@@ -16,11 +17,32 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import MgtoolError, ParameterError
+from ..errors import MgtoolError, ModelError, ParameterError
 from ..simulate import SolverOptions
 
 #: the quantities a study can compute (``--compute``)
 COMPUTE = ("steady", "margins", "spectrum", "floquet")
+
+#: the most points one study may have.  A million points is days of CPU
+#: time (0.1-0.6 s a point) and a million records in ``<out>.parts/``; a
+#: larger study is refused before anything per point is built (its axes,
+#: the point list, the fingerprint): split it into several studies.
+MAX_POINTS = 1_000_000
+
+
+def check_size(counts, what: str) -> int:
+    """The number of points ``prod(counts)``, or :class:`ParameterError`
+    when it exceeds :data:`MAX_POINTS` (``what`` names the option).  Only
+    counts, never the points."""
+    counts = [int(c) for c in counts]
+    n = math.prod(counts)
+    if n > MAX_POINTS:
+        shape = f" ({' x '.join(map(str, counts))})" if len(counts) > 1 else ""
+        raise ParameterError(
+            f"{what}: {n:,} points{shape}, above the limit of {MAX_POINTS:,} points of one study; "
+            f"split it into studies of at most {MAX_POINTS:,} points (sub-ranges of an axis, "
+            f"or fewer values, each study with its own --out)")
+    return n
 
 
 # ------------------------------------------------------------------ axes and points
@@ -64,6 +86,8 @@ def parse_axis(text: str) -> Axis:
         if len(parts) != 4:
             raise ParameterError(f"--grid {text!r}: {kind} expects {kind}:A:B:N")
         a, b = _floats(parts[1], f"--grid {name}")[0], _floats(parts[2], f"--grid {name}")[0]
+        if not (math.isfinite(a) and math.isfinite(b)):
+            raise ParameterError(f"--grid {text!r}: the end points A = {a:g}, B = {b:g} must be finite")
         try:
             n = int(parts[3])
         except ValueError:
@@ -72,7 +96,9 @@ def parse_axis(text: str) -> Axis:
             raise ParameterError(f"--grid {text!r}: need N >= 2 points and A != B (or N = 1 and A = B)")
         if kind == "geom" and not (a > 0 and b > 0):
             raise ParameterError(f"--grid {text!r}: a geometric range needs A > 0 and B > 0")
-        vals = np.geomspace(a, b, n) if kind == "geom" else np.linspace(a, b, n)
+        check_size([n], f"--grid {text!r}")  # before the values exist
+        with np.errstate(over="ignore", invalid="ignore"):  # a step beyond the floats: refused below
+            vals = np.geomspace(a, b, n) if kind == "geom" else np.linspace(a, b, n)
         if n > 1:  # exact end points (geomspace is off in the last digit)
             vals[0], vals[-1] = a, b
         values = [float(v) for v in vals]
@@ -80,19 +106,37 @@ def parse_axis(text: str) -> Axis:
         values = _floats(spec, f"--grid {name}")
     if not all(math.isfinite(v) for v in values):
         raise ParameterError(f"--grid {text!r}: values must be finite")
+    check_size([len(values)], f"--grid {text!r}")
     if len(set(values)) != len(values):
         raise ParameterError(f"--grid {text!r}: repeated values on the axis of {name!r}")
     return Axis(name, tuple(values), text)
 
 
 def read_points(path: str | Path) -> tuple[tuple[str, ...], list[tuple[float, ...]]]:
-    """Points from a CSV file: a header of parameter names, one point per row (SI)."""
+    """Points from a CSV file: a header of parameter names, one point per row (SI).
+
+    UTF-8, with or without the byte-order mark spreadsheets write; lines
+    starting with ``#`` are comments.  At most :data:`MAX_POINTS` rows.
+    Raises :class:`ParameterError` naming the file.
+    """
     path = Path(path)
     try:
-        rows = list(csv.reader(path.read_text().splitlines()))
+        text = path.read_text(encoding="utf-8-sig")
     except FileNotFoundError:
         raise ParameterError(f"points file {path} does not exist") from None
+    except IsADirectoryError:
+        raise ParameterError(f"points file {path} is a directory; give a CSV file") from None
+    except UnicodeDecodeError as e:
+        raise ParameterError(f"points file {path} is not UTF-8 text (byte {e.start}: {e.reason}); "
+                             f"save it as CSV UTF-8") from None
+    except OSError as e:
+        raise ParameterError(f"points file {path} cannot be read: {e.strerror or e}") from None
+    try:
+        rows = list(csv.reader(text.splitlines()))
+    except csv.Error as e:
+        raise ParameterError(f"points file {path} is not a CSV file: {e}") from None
     rows = [r for r in rows if r and not r[0].lstrip().startswith("#")]
+    check_size([max(len(rows) - 1, 0)], f"points file {path}")
     if len(rows) < 2:
         raise ParameterError(f"points file {path}: needs a header of parameter names and at least one row")
     names = tuple(h.strip() for h in rows[0])
@@ -119,6 +163,7 @@ def sample_points(ranges: dict, n: int, method: str = "lhs", seed: int = 0):
         raise ParameterError("sampling needs at least one --vary NAME=LO:HI range")
     if int(n) != n or n < 1:
         raise ParameterError(f"sample size {n} must be a whole number >= 1")
+    check_size([n], f"--sample {method}:{int(n)}")
     d = len(ranges)
     if method == "lhs":
         from scipy.stats import qmc
@@ -186,18 +231,29 @@ class Study:
     def shape(self) -> tuple:
         return tuple(len(a.values) for a in self.axes) if self.is_grid else (len(self.points),)
 
+    @property
+    def size(self) -> int:
+        """The number of points (counted, not built)."""
+        return math.prod(self.shape)
+
     def point_values(self) -> list[tuple]:
         """All points in C order of the grid (or the list order)."""
         if not self.is_grid:
             return [tuple(p) for p in self.points]
-        mesh = np.meshgrid(*[np.array(a.values) for a in self.axes], indexing="ij")
-        flat = [m.ravel() for m in mesh]
-        return [tuple(float(f[i]) for f in flat) for i in range(flat[0].size)]
+        return [tuple(float(v) for v in pt) for pt in itertools.product(*[a.values for a in self.axes])]
 
-    def fingerprint(self) -> str:
-        d = {"model": self.model, "base": sorted(self.base.items()), "varied": self.varied,
-             "points": self.point_values(), "compute": sorted(self.compute),
-             "options": asdict(self.options), "tol": self.tol}
+    def fingerprint(self, model_sha256: str | None = None) -> str:
+        """What identifies the study: the model (its name or path and the
+        content of its file, :func:`model_digest`, or ``model_sha256``
+        given), base parameters, the axes' values (a grid) or the points
+        (a list), compute list, solver options and tolerance; 16 hex digits.
+        A grid is fingerprinted by its axes, which fix its points, so its
+        points are never built here."""
+        where = {"axes": [[a.name, [float(v) for v in a.values]] for a in self.axes]} if self.is_grid else \
+            {"points": [[float(v) for v in p] for p in self.points]}
+        d = {"model": self.model, "model_sha256": model_sha256 or model_digest(self.model),
+             "base": sorted(self.base.items()), "varied": self.varied, **where,
+             "compute": sorted(self.compute), "options": asdict(self.options), "tol": self.tol}
         return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
 
 
@@ -209,6 +265,8 @@ def validate(study: Study):
     repeated axis, or ``floquet`` without :mod:`mgtool.periodic`.
     """
     from ..loading import load_model
+    # counted, not built: a study above the limit is refused before anything per point
+    check_size(study.shape, f"--grid {' x '.join(study.varied)}" if study.is_grid else "the list of points")
     model = load_model(study.model)
     p0 = model.default_params().replace(**study.base)
     bad = [c for c in study.compute if c not in COMPUTE]
@@ -227,18 +285,25 @@ def validate(study: Study):
         if name not in p0:
             raise ParameterError(f"unknown parameter {name!r} of model {model.name}; "
                                  f"parameters: {', '.join(p0)}")
-    if "margins" in study.compute and model.meshes:
-        kinds = {mk.kind for mk in model.meshes[0].markers}
-        if not {"K", "L"} <= kinds:
-            raise ParameterError(f"--compute margins: model {model.name} has no K/L markers on mesh "
-                                 f"{model.meshes[0].name!r} (its stiffness law defines {sorted(kinds) or 'none'}); "
-                                 f"compute steady or spectrum only")
+    if "margins" in study.compute:
+        # what `mgtool margins` does: build the MarginAnalysis, which refuses a
+        # model without a mesh, a mesh that does not split the train, or no
+        # K/L markers (compiling its integrator takes ~0.1 s)
+        from ..margins import MarginAnalysis
+        try:
+            MarginAnalysis(model, study.options)
+        except ModelError as e:
+            raise ParameterError(f"--compute margins: model {model.name}: {e}; the margins cannot be computed "
+                                 f"on this model: compute steady or spectrum only") from None
     if study.is_grid:
         for a in study.axes:
             if not a.values:
                 raise ParameterError(f"the axis of {a.name!r} is empty")
-            for v in a.values:
-                p0.specs[a.name].check(v)
+            try:
+                for v in a.values:
+                    p0.specs[a.name].check(v)
+            except ParameterError as e:
+                raise ParameterError(f"--grid {a.spec or a.name}: {e}") from None
         combos = itertools.product(*[a.values for a in study.axes])
         names = [a.name for a in study.axes]
     else:
@@ -267,3 +332,29 @@ def _floquet_function():
         raise ParameterError("--compute floquet: mgtool.periodic has no PeriodicSolver(model, options) "
                              "with shoot(p, k=, start=) -> orbit.floquet; drop floquet from --compute")
     return mod.PeriodicSolver
+
+
+def model_source(spec: str) -> Path:
+    """The source file of the model ``spec``: the file itself for a path
+    (``--model path/to/m.py``), the module's file in ``mgtool.models`` for a
+    name.  Raises :class:`~mgtool.errors.ModelError` as
+    :func:`~mgtool.loading.model_module` does."""
+    from ..loading import model_module
+    mod = model_module(spec)  # the same rules as loading: a path or a packaged name
+    is_path = spec.endswith(".py") or Path(spec).suffix or "/" in spec or "\\" in spec  # loading's rule
+    return Path(spec) if is_path else Path(getattr(mod, "__file__", None) or spec)
+
+
+def model_digest(spec: str) -> str:
+    """sha256 (hex) of the model's source file (:func:`model_source`), read
+    now.  A study's records are valid only for the model they were computed
+    with, so an edited file gives another fingerprint.  What the model file
+    imports (mgtool itself) is not covered; the dataset records
+    ``mgtool_version``."""
+    src = model_source(spec)
+    try:
+        data = src.read_bytes()
+    except OSError as e:
+        raise ParameterError(f"model {spec!r}: its source file {src} cannot be read ({e.strerror or e}); "
+                             f"a sweep fingerprints the model by its file") from None
+    return hashlib.sha256(data).hexdigest()

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ParameterError
-from .grid import Study
+from .grid import Study, model_digest, model_source
 
 FORMAT = "mgtool-sweep/1"
 
@@ -171,19 +171,99 @@ class StudyLock:
         self.release()
 
 
+def _mismatch(study: Study, old: dict, holder: str, since: str, redo: str,
+              risk: str = "resuming would mix points of two models") -> str:
+    """Why the fingerprint ``old["fingerprint"]`` (of records or a dataset,
+    ``holder``) is not this study's: the model file's content alone, an
+    older mgtool that did not record it, or another study."""
+    then = old.get("model_sha256")
+    if not then:
+        return (f"{holder} was written by an older mgtool, which did not record the model file's content: "
+                f"it cannot be checked against this study of model {study.model}; {redo}")
+    if then != model_digest(study.model) and study.fingerprint(then) == old.get("fingerprint"):
+        return (f"the model file {model_source(study.model)} changed since {since} written (its sha256 "
+                f"{then[:12]}... then, {model_digest(study.model)[:12]}... now): {risk}; restore the file "
+                f"to go on, or, to compute the study with the changed model, {redo}")
+    return (f"{holder} holds another study (model, parameters, grid, compute or solver options "
+            f"differ); {redo}")
+
+
+def _read_head(head: Path) -> dict:
+    """The study record ``<out>.parts/study.json``, or a clear error."""
+    pdir = head.parent
+    try:
+        old = json.loads(head.read_text(encoding="utf-8"))
+        why = "it holds no study fingerprint"
+    except (OSError, ValueError) as e:
+        old, why = None, f"it is not valid JSON: {e}"
+    if not (isinstance(old, dict) and isinstance(old.get("fingerprint"), str)):
+        raise ParameterError(
+            f"{head} is damaged ({why}); it should say which study the records in {pdir.name} belong to, "
+            f"so they cannot be used: delete the directory {pdir.name} to compute the study anew, "
+            f"or choose another --out")
+    return old
+
+
+def _check_parts(study: Study, out: Path, meta: dict) -> None:
+    """Refuse records of another study, or of this study with a changed
+    model file, in ``<out>.parts/`` (read only; nothing is created)."""
+    pdir = parts_dir(out)
+    head = pdir / "study.json"
+    if not head.exists():
+        return
+    old = _read_head(head)
+    if old["fingerprint"] != meta["fingerprint"]:
+        also = f" and {out.name}" if out.exists() else ""
+        raise ParameterError(_mismatch(study, old, pdir.name, f"the records in {pdir.name} were",
+                                       f"delete {pdir.name}{also} to start anew, or choose another --out"))
+
+
+def _scalar(v):
+    """An HDF5 attribute as Python: bytes as str, a one-element array as its element."""
+    if isinstance(v, np.ndarray) and v.size == 1:
+        v = v.ravel()[0]
+    if isinstance(v, bytes):
+        v = v.decode()
+    return v.item() if isinstance(v, np.generic) else v
+
+
+def _check_output(study: Study, out: Path, meta: dict) -> bool:
+    """What is at ``out`` already: nothing, or a dataset of this study
+    (True when it is complete and its records are gone: nothing to do).
+    Anything else is refused, never overwritten: a directory, a file that
+    is not netCDF-4, a netCDF file not written by mgtool sweep, a dataset
+    of another study (or of this one with another model file)."""
+    if not out.exists():
+        return False
+    if out.is_dir():
+        raise ParameterError(f"--out {out} is a directory; give the dataset's file name (e.g. study.nc)")
+    import h5py
+    try:
+        with h5py.File(out, "r") as f:
+            attrs = {k: f.attrs[k] for k in ("format", "fingerprint", "model_sha256", "complete") if k in f.attrs}
+    except OSError:
+        raise ParameterError(f"--out {out} exists and is not a netCDF-4 file; mgtool sweep does not overwrite "
+                             f"it: choose another --out, or delete the file") from None
+    attrs = {k: _scalar(v) for k, v in attrs.items()}
+    if attrs.get("format") != FORMAT:
+        raise ParameterError(f"--out {out} is a netCDF-4 file but not a dataset of mgtool sweep (format "
+                             f"{attrs.get('format', 'not given')!r}, {FORMAT!r} expected); it is not "
+                             f"overwritten: choose another --out, or delete the file")
+    if attrs.get("fingerprint") != meta["fingerprint"]:
+        also = f" and {parts_dir(out).name}" if parts_dir(out).exists() else ""
+        raise ParameterError(_mismatch(study, attrs, f"--out {out}", f"{out.name} was",
+                                       f"choose another --out, or delete {out.name}{also} to start anew",
+                                       risk="its points belong to the model as it was then"))
+    return int(attrs.get("complete", 0)) == 1 and not parts_dir(out).exists()
+
+
 def _prepare_parts(study: Study, out: Path, meta: dict) -> Path:
+    _check_parts(study, out, meta)
     pdir = parts_dir(out)
     pdir.mkdir(parents=True, exist_ok=True)
     head = pdir / "study.json"
-    fp = study.fingerprint()
-    if head.exists():
-        old = json.loads(head.read_text())
-        if old.get("fingerprint") != fp:
-            raise ParameterError(
-                f"{pdir.name} holds the records of a different study (model, parameters, grid, compute "
-                f"or solver options differ); choose another --out or delete {pdir.name} to start anew")
-    else:
-        _atomic_write_bytes(head, json.dumps({"fingerprint": fp, **meta}, indent=1).encode())
+    if not head.exists():
+        _atomic_write_bytes(head, json.dumps(meta, indent=1).encode())
     return pdir
 
 
@@ -279,15 +359,19 @@ def write_dataset(ds, out: str | Path):
 
 
 def _metadata(study: Study, model, p0) -> dict:
+    """The dataset's attributes (and ``study.json``); the model file is read
+    once here, so its digest and the fingerprint agree for the whole run."""
     from .. import __version__
+    digest = model_digest(study.model)
     return {"format": FORMAT, "title": f"mgtool parameter study of model {model.name}",
-            "model": study.model, "model_name": model.name, "mgtool_version": __version__,
+            "model": study.model, "model_name": model.name, "model_sha256": digest,
+            "mgtool_version": __version__,
             "compute": ",".join(study.compute), "varied": ",".join(study.varied),
             "layout": "grid" if study.is_grid else "points",
             "params": json.dumps(dict(p0)),
             "params_units": json.dumps({k: p0.specs[k].unit for k in p0}),
             "solver_options": json.dumps(asdict(study.options)), "steady_tol": study.tol,
-            "sampling": json.dumps(study.sampling), "fingerprint": study.fingerprint(),
+            "sampling": json.dumps(study.sampling), "fingerprint": study.fingerprint(digest),
             "units_note": "SI units; each variable's units attribute; flags are 0/1, NaN where not computed"}
 
 

@@ -1,0 +1,206 @@
+"""Guards of mgtool sweep, each checked before any work: a changed model file
+on resume, a dataset of another study (or a foreign file) at --out, a study
+too large to hold, margins on a model they cannot read, unreadable points
+files, an empty --out, a corrupt study.json, and clean grid errors."""
+from __future__ import annotations
+
+import hashlib
+import shutil
+import time
+import tracemalloc
+from pathlib import Path
+
+import pytest
+
+xr = pytest.importorskip("xarray")
+
+from mgtool.cli import main  # noqa: E402
+from mgtool.errors import ParameterError  # noqa: E402
+from mgtool.sweep import (MAX_POINTS, Study, model_digest, parse_axis, parts_dir, read_points,  # noqa: E402
+                          run_sweep, sample_points)
+
+ROOT = Path(__file__).resolve().parents[1]
+RATTLE = "gear_rattle_1dof"
+
+
+def _traced(path: Path) -> list[int]:
+    return [int(ln.split()[0]) for ln in path.read_text().splitlines()] if path.exists() else []
+
+
+def _one_line_error(capsys) -> str:
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    assert len(err) == 1 and err[0].startswith("mgtool: error: "), err
+    return err[0]
+
+
+# ------------------------------------------------------------------ 1. the model file's content
+def test_resume_after_editing_the_model_file_is_refused(tmp_path, monkeypatch):
+    model = tmp_path / "m.py"
+    shutil.copy(ROOT / "models" / "gear_rattle_1dof.py", model)
+    out = tmp_path / "m.nc"
+    study = Study(str(model), {}, (parse_axis("T_drag=1,2,3,4"),))
+    run_sweep(study, out, workers=1, progress=False)
+    pdir = parts_dir(out)
+    (pdir / "p0000003.json").unlink()
+    text = model.read_text()
+    edited = text.replace('"c_m", "N s/m", 200.0', '"c_m", "N s/m", 2000.0')
+    assert edited != text
+    model.write_text(edited)
+    trace = tmp_path / "trace"
+    monkeypatch.setenv("MGTOOL_SWEEP_TRACE", str(trace))
+    with pytest.raises(ParameterError, match=r"model file .*m\.py changed since the records") as e:
+        run_sweep(study, out, workers=1, progress=False)
+    assert pdir.name in str(e.value) and "--out" in str(e.value)
+    assert _traced(trace) == [] and not (pdir / "p0000003.json").exists()
+    # the original file back: the resume computes the one missing point
+    model.write_text(text)
+    ds = run_sweep(study, out, workers=1, progress=False)
+    assert _traced(trace) == [3] and ds.attrs["complete"] == 1
+    assert ds.attrs["model_sha256"] == hashlib.sha256(text.encode()).hexdigest()
+
+
+def test_cli_refuses_a_changed_model_with_one_line(tmp_path, capsys):
+    model = tmp_path / "m.py"
+    shutil.copy(ROOT / "models" / "gear_rattle_1dof.py", model)
+    out = str(tmp_path / "m.nc")
+    argv = ["sweep", "--model", str(model), "--grid", "T_drag=1,2", "--out", out, "--no-progress",
+            "--workers", "1"]
+    assert main(argv) == 0
+    capsys.readouterr()
+    model.write_text(model.read_text() + "\n# a comment changes the file too\n")
+    assert main(argv) == 2
+    assert "changed since the records" in _one_line_error(capsys)
+
+
+def test_a_packaged_model_is_fingerprinted_by_its_source_file():
+    src = (ROOT / "models" / "gear_rattle_1dof.py").read_bytes()
+    assert model_digest(RATTLE) == hashlib.sha256(src).hexdigest()
+    a = Study(RATTLE, {}, (parse_axis("T_drag=1,2"),))
+    assert a.fingerprint() != a.fingerprint(model_sha256="0" * 64)
+
+
+# ------------------------------------------------------------------ 2. what is at --out already
+def test_a_finished_dataset_of_another_study_is_not_replaced(tmp_path, monkeypatch):
+    out = tmp_path / "o.nc"
+    a = Study(RATTLE, {}, (parse_axis("T_drag=1,2"),))
+    run_sweep(a, out, workers=1, progress=False)
+    shutil.rmtree(parts_dir(out))  # allowed once complete = 1
+    before = out.read_bytes()
+    trace = tmp_path / "trace"
+    monkeypatch.setenv("MGTOOL_SWEEP_TRACE", str(trace))
+    b = Study(RATTLE, {}, (parse_axis("T_drag=3,4"),))
+    with pytest.raises(ParameterError, match=r"o\.nc holds another study") as e:
+        run_sweep(b, out, workers=1, progress=False)
+    assert "--out" in str(e.value)
+    assert out.read_bytes() == before and not parts_dir(out).exists() and _traced(trace) == []
+    # the same study: nothing to do, the file is left as it is
+    ds = run_sweep(a, out, workers=1, progress=False)
+    assert ds.attrs["complete"] == 1 and list(ds["T_drag"].values) == [1.0, 2.0]
+    assert out.read_bytes() == before and _traced(trace) == []
+
+
+@pytest.mark.parametrize("content, needle", [(b"not a dataset\n", "not a netCDF-4"),
+                                             ("hdf5", "not a dataset of mgtool sweep"),
+                                             ("dir", "is a directory")])
+def test_a_foreign_file_at_out_is_not_overwritten(tmp_path, content, needle):
+    out = tmp_path / "o.nc"
+    if content == "dir":
+        out.mkdir()
+    elif content == "hdf5":
+        import h5py
+        with h5py.File(out, "w") as f:
+            f.attrs["title"] = "somebody else's data"
+    else:
+        out.write_bytes(content)
+    before = None if out.is_dir() else out.read_bytes()
+    with pytest.raises(ParameterError, match=needle):
+        run_sweep(Study(RATTLE, {}, (parse_axis("T_drag=1"),)), out, workers=1, progress=False)
+    assert before is None or out.read_bytes() == before
+    assert not parts_dir(out).exists()
+
+
+# ------------------------------------------------------------------ 3. size
+def test_a_study_above_the_limit_is_refused_before_building_points(tmp_path):
+    n = 2 * MAX_POINTS
+    with pytest.raises(ParameterError, match=f"{n:,} points.*limit of {MAX_POINTS:,}.*split"):
+        parse_axis(f"J_l=geom:3e-4:1e-3:{n}")
+    with pytest.raises(ParameterError, match=f"limit of {MAX_POINTS:,}"):
+        sample_points({"J_l": (1e-4, 1e-3, True)}, n)
+    # two axes each below the limit, above it together: refused in run_sweep, at once
+    st = Study("paper_4dof", {}, (parse_axis("J_l=geom:3e-4:1e-3:2000"), parse_axis("T_l=lin:10:30:1000")))
+    t0 = time.perf_counter()
+    with pytest.raises(ParameterError, match="2,000,000 points .*2000 x 1000.*split"):
+        run_sweep(st, tmp_path / "x.nc", progress=False)
+    assert time.perf_counter() - t0 < 5
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_fingerprint_of_a_large_grid_does_not_build_its_points():
+    st = Study("paper_4dof", {}, (parse_axis("J_l=geom:3e-4:1e-3:1000"), parse_axis("T_l=lin:10:30:1000")))
+    tracemalloc.start()
+    try:
+        st.fingerprint()
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 5e6, peak  # bytes; the million points as tuples would be ~100 MB
+
+
+# ------------------------------------------------------------------ 4. margins on the model
+def test_margins_on_a_model_they_cannot_read_is_refused_before_work(tmp_path, capsys, monkeypatch):
+    trace = tmp_path / "trace"
+    monkeypatch.setenv("MGTOOL_SWEEP_TRACE", str(trace))
+    out = tmp_path / "x.nc"
+    st = Study("parametric_duffing", {}, (parse_axis("Omega=1,2"),), compute=("steady", "margins"))
+    with pytest.raises(ParameterError, match="--compute margins.*does not split the train"):
+        run_sweep(st, out, progress=False)
+    assert main(["sweep", "--model", "parametric_duffing", "--grid", "Omega=1,2", "--compute", "steady,margins",
+                 "--out", str(out), "--no-progress"]) == 2
+    assert "does not split the train" in _one_line_error(capsys)
+    assert _traced(trace) == [] and not out.exists() and not parts_dir(out).exists()
+
+
+# ------------------------------------------------------------------ 5. points files
+def test_points_file_problems_name_the_file(tmp_path):
+    d = tmp_path / "d.csv"
+    d.mkdir()
+    with pytest.raises(ParameterError, match=r"points file .*d\.csv is a directory"):
+        read_points(d)
+    bad = tmp_path / "bad.csv"
+    bad.write_bytes(b"J_l\n1e-3\xff\n")
+    with pytest.raises(ParameterError, match=r"points file .*bad\.csv.*UTF-8"):
+        read_points(bad)
+    bom = tmp_path / "bom.csv"
+    bom.write_bytes("J_l,T_l\r\n1e-3,20\r\n".encode("utf-8-sig"))  # as Excel saves it
+    assert read_points(bom) == (("J_l", "T_l"), [(1e-3, 20.0)])
+
+
+# ------------------------------------------------------------------ 6, 7. --out and study.json
+def test_an_empty_out_is_a_clear_error(tmp_path):
+    for out in ("", Path("")):
+        with pytest.raises(ParameterError, match="--out .*empty"):
+            run_sweep(Study(RATTLE, {}, (parse_axis("T_drag=1"),)), out, progress=False)
+
+
+def test_a_corrupt_study_json_is_named(tmp_path):
+    out = tmp_path / "s.nc"
+    pdir = parts_dir(out)
+    pdir.mkdir()
+    (pdir / "study.json").write_text('{"fingerprint":\n')
+    with pytest.raises(ParameterError, match=r"s\.nc\.parts[/\\]study\.json .*not valid JSON.*delete") as e:
+        run_sweep(Study(RATTLE, {}, (parse_axis("T_drag=1"),)), out, workers=1, progress=False)
+    assert "--out" in str(e.value)
+    assert (pdir / "study.json").read_text() == '{"fingerprint":\n'
+
+
+# ------------------------------------------------------------------ 8. grid errors
+def test_an_infinite_end_point_is_an_error_without_a_warning():
+    # pytest turns warnings into errors: a RuntimeWarning from numpy fails here
+    for spec in ("J_l=geom:3e-4:inf:3", "J_l=lin:-inf:1:3", "J_l=lin:-1e308:1e308:3", "J_l=geom:nan:1:3"):
+        with pytest.raises(ParameterError, match="finite"):
+            parse_axis(spec)
+
+
+def test_a_value_outside_the_range_names_the_grid_option(tmp_path):
+    with pytest.raises(ParameterError, match=r"--grid J_l=lin:-1:1:3: .*J_l.*outside"):
+        run_sweep(Study("paper_4dof", {}, (parse_axis("J_l=lin:-1:1:3"),)), tmp_path / "x.nc", progress=False)
