@@ -204,3 +204,17 @@ def test_an_infinite_end_point_is_an_error_without_a_warning():
 def test_a_value_outside_the_range_names_the_grid_option(tmp_path):
     with pytest.raises(ParameterError, match=r"--grid J_l=lin:-1:1:3: .*J_l.*outside"):
         run_sweep(Study("paper_4dof", {}, (parse_axis("J_l=lin:-1:1:3"),)), tmp_path / "x.nc", progress=False)
+
+
+@pytest.mark.parametrize("head, needle", [('{"fingerprint": "0123456789abcdef"}', "older mgtool"),
+                                          ("[1, 2]", "holds no study fingerprint")])
+def test_records_that_cannot_be_matched_are_refused(tmp_path, head, needle):
+    # a study.json without the model's digest (written before it was recorded),
+    # or JSON that is not a study record: refused, nothing touched
+    out = tmp_path / "s.nc"
+    pdir = parts_dir(out)
+    pdir.mkdir()
+    (pdir / "study.json").write_text(head)
+    with pytest.raises(ParameterError, match=needle):
+        run_sweep(Study(RATTLE, {}, (parse_axis("T_drag=1"),)), out, workers=1, progress=False)
+    assert sorted(p.name for p in pdir.iterdir()) == ["study.json"] and not out.exists()
