@@ -259,7 +259,9 @@ def _no_root_text(hist, lo, hi, name, unit: str = "", value_unit: str = ""):
     u = f" {unit}" if unit else ""
     vu = f" {value_unit}" if value_unit else ""
     good = [(q, v) for q, v in _sorted_in_range(hist, lo, hi) if not math.isnan(v)]
-    seen = ", ".join(f"{q:.4g}{u}: {v:.4g}{vu}" for q, v in sorted(hist))
+    def value(v):  # with units, an undefined value is said in words, not "nan s"
+        return "undefined" if vu and math.isnan(v) else f"{v:.4g}{vu}"
+    seen = ", ".join(f"{q:.4g}{u}: {value(v)}" for q, v in sorted(hist))
     if not good:
         return ("undefined", (lo, hi), f"{name} is undefined at every value evaluated in {lo:g}:{hi:g}{u} "
                                        f"(its point does not exist there)")

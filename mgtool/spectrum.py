@@ -70,7 +70,7 @@ from .errors import MgtoolError, ParameterError
 from .model import ND
 
 #: memory a spectrum may hold (bytes): the re-integrated samples, the
-#: quadrature points and the plot samples (docs/modal.md, "Budgets")
+#: quadrature points and the plot samples (docs/cli.md, "Budgets")
 MEMORY_BUDGET = 2e9
 #: work of the Fourier integrals at most: lines x quadrature points (one
 #: complex multiply-add each, about 2 ns: 5e9 is about 10 s on one core)

@@ -362,7 +362,7 @@ def add(sub, common):
     sp.add_argument("--points-per-period", type=int_at_least(8), default=None,
                     help="uniform samples per mesh period of the time-domain plot (default 512; one mesh "
                          "only); the lines are Fourier integrals on a grid fine enough for the highest "
-                         "harmonic (docs/modal.md)")
+                         "harmonic (docs/cli.md, Budgets)")
     sp.add_argument("--harmonics", type=int_at_least(1), default=20,
                     help="harmonics reported (default 20); memory (2 GB) and work (5e9 point-line "
                          "products, ~10 s) are bounded up front, e.g. ~3000 harmonics over 4 cycles")

@@ -195,12 +195,15 @@ def check_search_parameter(p, name: str, option: str = "--param", what: str = "s
                              f"numbers one by one (--set {name}=N) instead")
 
 
-def _searched_unit(key: str, config) -> str:
-    """Unit of the values a search of margin ``key`` follows (its history):
-    Eq. (10) in rad/s, the orbit-energy Eq. (9) in 1, else the lead time in s."""
+def _searched(key: str, config) -> tuple[str, str]:
+    """Unit and name of the values a search of margin ``key`` follows (its
+    history): Eq. (10) in rad/s, the orbit-energy Eq. (9) in 1, else the
+    lead time ``t_alteration - t_point`` in s (same sign and root as Eq. 9)."""
     if key.endswith("_R"):
-        return "rad/s (eta_R)"
-    return "1 (Eq. 9)" if config.energy == "orbit" else "s (lead time t_alteration - t_point)"
+        return "rad/s", "eta_R (Eq. 10)"
+    if config.energy == "orbit":
+        return "1", "the signed Eq. (9)"
+    return "s", "the lead time t_alteration - t_point"
 
 
 def cmd_critical(args):
@@ -239,14 +242,15 @@ def cmd_critical(args):
                           "own error") from None
     unit = res.unit
     for k, cv in res.values.items():
-        vu = _searched_unit(k, config)
+        vu, what = _searched(k, config)
         if cv.status == "edge_of_defined_region":
-            print(f"critical {k}: none; {explain(cv, lo, hi, unit, vu)}")
+            print(f"critical {k}: none (searched through {what}, {vu}); {explain(cv, lo, hi, unit, vu)}")
         elif cv.status == "budget_exhausted":
             print(f"critical {k}: search stopped, budget of --max-evaluations {args.max_evaluations} "
                   f"spent ({explain(cv, lo, hi, unit, vu)}); raise --max-evaluations or narrow --range")
         elif math.isnan(cv.value):
-            print(f"critical {k}: none in range ({cv.status}: {explain(cv, lo, hi, unit, vu)})")
+            print(f"critical {k}: none in range ({cv.status}, searched through {what}, {vu}: "
+                  f"{explain(cv, lo, hi, unit, vu)})")
         else:
             print(f"critical {k}: {args.param} = {cv.value:.6g} {unit} "
                   f"(bracket {cv.bracket[0]:.6g}..{cv.bracket[1]:.6g} {unit}, {len(cv.history)} evaluations)")
