@@ -12,7 +12,9 @@ Writes into ``--out`` (default ``out/table2``):
   ``fig11_margins.png``;
 * ``critical.json``: everything, with units.
 
-Usage: ``python studies/table2.py [--out DIR] [--quick]``.
+Usage: ``python studies/table2.py [--out DIR] [--quick]``.  The full run takes
+~10 s of wall time on 2 shared cores (measured 2026-12-15: study 9.6 s, of
+which the critical-value search 5.1 s).
 """
 from __future__ import annotations
 
