@@ -27,6 +27,16 @@ def _traced(path: Path) -> list[int]:
     return [int(ln.split()[0]) for ln in path.read_text().splitlines()] if path.exists() else []
 
 
+def _new_process():
+    """Forget the models this process built, as a new process would (a
+    sweep refuses a model file edited after its process loaded it)."""
+    from mgtool.loading import load_model, model_module
+    from mgtool.sweep import grid
+    load_model.cache_clear()
+    model_module.cache_clear()
+    grid._LOADED_DIGEST.clear()
+
+
 def _one_line_error(capsys) -> str:
     err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
     assert len(err) == 1 and err[0].startswith("mgtool: error: "), err
@@ -46,6 +56,7 @@ def test_resume_after_editing_the_model_file_is_refused(tmp_path, monkeypatch):
     edited = text.replace('"c_m", "N s/m", 200.0', '"c_m", "N s/m", 2000.0')
     assert edited != text
     model.write_text(edited)
+    _new_process()
     trace = tmp_path / "trace"
     monkeypatch.setenv("MGTOOL_SWEEP_TRACE", str(trace))
     with pytest.raises(ParameterError, match=r"model file .*m\.py changed since the records") as e:
@@ -54,6 +65,7 @@ def test_resume_after_editing_the_model_file_is_refused(tmp_path, monkeypatch):
     assert _traced(trace) == [] and not (pdir / "p0000003.json").exists()
     # the original file back: the resume computes the one missing point
     model.write_text(text)
+    _new_process()
     ds = run_sweep(study, out, workers=1, progress=False)
     assert _traced(trace) == [3] and ds.attrs["complete"] == 1
     assert ds.attrs["model_sha256"] == hashlib.sha256(text.encode()).hexdigest()
@@ -68,8 +80,21 @@ def test_cli_refuses_a_changed_model_with_one_line(tmp_path, capsys):
     assert main(argv) == 0
     capsys.readouterr()
     model.write_text(model.read_text() + "\n# a comment changes the file too\n")
+    _new_process()
     assert main(argv) == 2
     assert "changed since the records" in _one_line_error(capsys)
+
+
+def test_a_model_file_edited_after_this_process_loaded_it_is_refused(tmp_path):
+    # local workers are forked from this process, whose built model is the
+    # old one: computing under the new file's digest would mislabel the points
+    model = tmp_path / "m.py"
+    shutil.copy(ROOT / "models" / "gear_rattle_1dof.py", model)
+    run_sweep(Study(str(model), {}, (parse_axis("T_drag=1"),)), tmp_path / "a.nc", workers=1, progress=False)
+    model.write_text(model.read_text() + "\n# edited\n")
+    with pytest.raises(ParameterError, match="changed since this Python process loaded it.*new process"):
+        run_sweep(Study(str(model), {}, (parse_axis("T_drag=1"),)), tmp_path / "b.nc", workers=1, progress=False)
+    assert not (tmp_path / "b.nc").exists() and not parts_dir(tmp_path / "b.nc").exists()
 
 
 def test_a_packaged_model_is_fingerprinted_by_its_source_file():

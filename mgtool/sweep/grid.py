@@ -345,16 +345,30 @@ def model_source(spec: str) -> Path:
     return Path(spec) if is_path else Path(getattr(mod, "__file__", None) or spec)
 
 
+#: model spec -> sha256 of its source file when this process first
+#: fingerprinted it (after loading it: models are cached per process)
+_LOADED_DIGEST: dict = {}
+
+
 def model_digest(spec: str) -> str:
-    """sha256 (hex) of the model's source file (:func:`model_source`), read
-    now.  A study's records are valid only for the model they were computed
+    """sha256 (hex) of the model's source file (:func:`model_source`).
+
+    A study's records are valid only for the model they were computed
     with, so an edited file gives another fingerprint.  What the model file
     imports (mgtool itself) is not covered; the dataset records
-    ``mgtool_version``."""
+    ``mgtool_version``.  Built models are cached per process (and local
+    workers are forked from it), so a file edited after this process loaded
+    it is a :class:`ParameterError`: the points would be computed with the
+    old model under the new file's digest.
+    """
     src = model_source(spec)
     try:
-        data = src.read_bytes()
+        digest = hashlib.sha256(src.read_bytes()).hexdigest()
     except OSError as e:
         raise ParameterError(f"model {spec!r}: its source file {src} cannot be read ({e.strerror or e}); "
                              f"a sweep fingerprints the model by its file") from None
-    return hashlib.sha256(data).hexdigest()
+    if _LOADED_DIGEST.setdefault(spec, digest) != digest:
+        raise ParameterError(f"the model file {src} changed since this Python process loaded it; built models "
+                             f"are cached per process, so the points would be computed with the old one: run "
+                             f"the sweep in a new process (each mgtool command is one)")
+    return digest
