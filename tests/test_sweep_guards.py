@@ -243,3 +243,13 @@ def test_records_that_cannot_be_matched_are_refused(tmp_path, head, needle):
     with pytest.raises(ParameterError, match=needle):
         run_sweep(Study(RATTLE, {}, (parse_axis("T_drag=1"),)), out, workers=1, progress=False)
     assert sorted(p.name for p in pdir.iterdir()) == ["study.json"] and not out.exists()
+
+
+def test_records_without_a_study_json_are_refused(tmp_path):
+    out = tmp_path / "s.nc"
+    run_sweep(Study(RATTLE, {}, (parse_axis("T_drag=1,2"),)), out, workers=1, progress=False)
+    (parts_dir(out) / "study.json").unlink()
+    out.unlink()
+    with pytest.raises(ParameterError, match="no study.json"):
+        run_sweep(Study(RATTLE, {}, (parse_axis("T_drag=3,4"),)), out, workers=1, progress=False)
+    assert not out.exists()

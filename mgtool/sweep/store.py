@@ -210,6 +210,10 @@ def _check_parts(study: Study, out: Path, meta: dict) -> None:
     pdir = parts_dir(out)
     head = pdir / "study.json"
     if not head.exists():
+        if pdir.is_dir() and next(pdir.glob("p*.json"), None) is not None:
+            raise ParameterError(f"{pdir} holds point records but no study.json, so they cannot be matched to "
+                                 f"this study: delete the directory {pdir.name} to compute the study anew, "
+                                 f"or choose another --out")
         return
     old = _read_head(head)
     if old["fingerprint"] != meta["fingerprint"]:
