@@ -48,6 +48,8 @@ def _one_line_error(capsys, needles):
     (["continue", "--param", "z_1", "--range", "1:40"], ["--param z_1", "whole-number"]),
     (["modal", "--mode", "3"], ["--mode", "without --target-frequency"]),
     (["modal", "--bounds", "1e-5", "1e-1"], ["--bounds", "without --target-frequency"]),
+    (["modal", "--stiffness-grid", "single,double", "--plot", "m.png"], ["--plot m.png", "--stiffness-grid"]),
+    (["modal", "--target-frequency", "620", "--plot", "m.png"], ["--plot m.png", "--target-frequency"]),
     (["modal", "--stiffness-grid", "single,single"], ["--stiffness-grid", "single", "more than once"]),
     (["modal", "--stiffness", "1e308"], ["--stiffness 1e308", "N/m", "allowed range"]),
     (["modal", "--stiffness", "1e30"], ["--stiffness 1e30", "N/m", "allowed range"]),

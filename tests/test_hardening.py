@@ -166,7 +166,8 @@ def _on_a_terminal(argv, until=None, then=None, timeout=120):
 @pytest.mark.parametrize("sig,code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_signal_ends_with_one_line_and_no_traceback(tmp_path, sig, code):
     out = tmp_path / "o.json"
-    rc, text = _on_a_terminal(["simulate", "--cycles", "100000", "--json", str(out)],
+    # a long run inside the --cycles memory budget (~9,700 cycles for paper_4dof)
+    rc, text = _on_a_terminal(["simulate", "--cycles", "9000", "--json", str(out)],
                               until="simulate: steady state", then=lambda p: p.send_signal(sig))
     assert rc == code, text
     assert "Traceback" not in text, text

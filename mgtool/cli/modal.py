@@ -114,6 +114,10 @@ def cmd_modal(args):
                                  f"{' and '.join(given)} out")
     else:
         _check_inversion_args(args, model, p)
+    if args.plot and (args.target_frequency is not None or args.stiffness_grid is not None):
+        other = "--target-frequency" if args.target_frequency is not None else "--stiffness-grid"
+        raise ParameterError(f"--plot {args.plot}: the mode-shape plot is of one stiffness level; it is not "
+                             f"drawn with {other} (give --stiffness LEVEL without {other}, or leave --plot out)")
     if args.stiffness is not None:
         levels = per_mesh_stiffness(model, args.stiffness)  # bad names or levels: exit 2 before any work
         for j, m in enumerate(model.meshes):
@@ -344,7 +348,8 @@ def add(sub, common):
     sp.add_argument("--stiffness-grid", default=None, metavar="LEVEL,LEVEL",
                     help="modes for every combination of these levels over the meshes "
                          "(e.g. single,double: 4 combinations for two meshes)")
-    sp.add_argument("--plot", metavar="PATH.png", help="mode-shape plot")
+    sp.add_argument("--plot", metavar="PATH.png",
+                    help="mode-shape plot (one stiffness level: not with --target-frequency or --stiffness-grid)")
     sp.add_argument("--target-frequency", type=positive_float, metavar="HZ",
                     help="solve for --param such that mode --mode has this frequency")
     sp.add_argument("--mode", type=int_at_least(1), default=None,
