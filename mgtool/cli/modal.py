@@ -171,12 +171,14 @@ def cmd_modal(args):
             try:
                 r = invert_parameter(model, p, args.target_frequency, args.mode, args.param, spec, bounds)
             except OperatingPointError as e:
-                where = (f"--bounds {bounds[0]:g} {bounds[1]:g} {unit}" if bounds else
-                         f"the default range of 4 decades about {p[args.param]:g} {unit}")
+                from ..modal import default_bounds
+                lo, hi = bounds or default_bounds(p, args.param)
+                where = (f"--bounds {lo:g} {hi:g} {unit}" if bounds else
+                         f"{lo:g}..{hi:g} {unit} (the default: 4 decades either side of {p[args.param]:g} {unit})")
                 raise ParameterError(f"--target-frequency {args.target_frequency:g} Hz, --param {args.param}, "
-                                     f"stiffness {spec}: the search over {where} reached values without a "
-                                     f"stable operating point ({e}); give --bounds inside the operating "
-                                     f"range") from None
+                                     f"stiffness {spec}: the search range {where} holds values without a stable "
+                                     f"operating point, where the modes are not defined ({e}); give --bounds "
+                                     f"inside the operating range") from None
             q = p.replace(**{args.param: r.value})
             freqs = modal_analysis(model, q, spec).frequencies
             inv[_label(model, spec)] = {
@@ -265,7 +267,8 @@ def cmd_spectrum(args):
     return 0 if ss.periodic else 1
 
 
-def _check_spectrum_budget(model, cycles, lines_per_cycle, plot_points, options: str):
+def _check_spectrum_budget(model, cycles, lines_per_cycle, plot_points, options: str,
+                           hint: str = "analyse fewer cycles or ask fewer harmonics (or fewer --points-per-period)"):
     """Refuse, before any work, a spectrum over ``cycles`` cycles with
     ``lines_per_cycle`` lines per cycle that would exceed the memory or work
     budget of :func:`mgtool.spectrum.spectrum_cost`; ``options`` names the
@@ -276,8 +279,7 @@ def _check_spectrum_budget(model, cycles, lines_per_cycle, plot_points, options:
     grid = max(2048, grid_for_lines(lines, cycles))
     why = check_spectrum_cost(spectrum_cost(lines, cycles, grid, cycles * plot_points, model.nx))
     if why:
-        raise ParameterError(f"{options}: {why}; analyse fewer cycles or ask fewer harmonics "
-                             f"(or fewer --points-per-period)")
+        raise ParameterError(f"{options}: {why}; {hint}")
 
 
 def _order_spectrum(args, model, p, opts):
@@ -303,7 +305,8 @@ def _order_spectrum(args, model, p, opts):
     own = max(int(tp.cycles[n]) for n in ([args.mesh] if args.mesh else names)) * args.train_periods
     _check_spectrum_budget(model, cycles, args.harmonics * own / cycles, 64,
                            f"--train-periods {args.train_periods} ({cycles} cycles of "
-                           f"{names[tp.section_mesh]}), --harmonics {args.harmonics}")
+                           f"{names[tp.section_mesh]}), --harmonics {args.harmonics}",
+                           "analyse fewer train periods or ask fewer harmonics")
     print(f"model {model.name}: train period {tp.seconds:.6g} s = "
           + " = ".join(f"{c} cycles of {n}" for n, c in tp.cycles.items())
           + (f"; {tp.note}" if tp.note else ""))
