@@ -88,8 +88,9 @@ def margins_document(model, p, config, mg, ss) -> dict:
             "units": {"eta": "1 (Eq. 9); rad/s where uses_eta_R (Eq. 10)", "points.t": "s",
                       "points.delta": "rad", "points.velocity": "rad/s",
                       "points.state": "rad, rad/s (state_names)", "fits.decay": "1/s",
-                      "lead_time": "s (t_alteration - t_point)"},
-            **mg.as_dict()}
+                      "lead_time": "s (t_alteration - t_point)",
+                      "fit_quality.decay": "1/s", "fit_quality.residual": "1 (rms of the log energy residual)"},
+            **mg.as_dict(), "fit_quality": fit_quality(mg, config)}
     why = margin_reasons(mg, config)
     for key in ("eta", "eta_eq9_signed", "lead_time"):
         data[key] = _with_reasons(data[key], why)
@@ -140,11 +141,7 @@ def cmd_margins(args):
     for n in mg.notes:
         print(f"  note: {n}")
     if args.json:
-        doc = margins_document(model, p, config, mg, ss)
-        doc["fit_quality"] = quality
-        doc["units"]["fit_quality.residual"] = "1 (rms of the log energy residual)"
-        doc["units"]["fit_quality.decay"] = "1/s"
-        write_json(doc, args.json)
+        write_json(margins_document(model, p, config, mg, ss), args.json)
     return 0
 
 
