@@ -229,6 +229,8 @@ def test_an_infinite_end_point_is_an_error_without_a_warning():
 def test_a_value_outside_the_range_names_the_grid_option(tmp_path):
     with pytest.raises(ParameterError, match=r"--grid J_l=lin:-1:1:3: .*J_l.*outside"):
         run_sweep(Study("paper_4dof", {}, (parse_axis("J_l=lin:-1:1:3"),)), tmp_path / "x.nc", progress=False)
+    with pytest.raises(ParameterError, match=r"--grid J_x=1,2: unknown parameter 'J_x'"):
+        run_sweep(Study("paper_4dof", {}, (parse_axis("J_x=1,2"),)), tmp_path / "x.nc", progress=False)
 
 
 @pytest.mark.parametrize("head, needle", [('{"fingerprint": "0123456789abcdef"}', "older mgtool"),

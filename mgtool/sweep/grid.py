@@ -281,9 +281,10 @@ def validate(study: Study):
     varied = study.varied
     if len(set(varied)) != len(varied):
         raise ParameterError(f"parameter(s) varied twice: {sorted({v for v in varied if varied.count(v) > 1})}")
+    specs = {a.name: f"--grid {a.spec}: " for a in study.axes if a.spec}
     for name in varied:
         if name not in p0:
-            raise ParameterError(f"unknown parameter {name!r} of model {model.name}; "
+            raise ParameterError(f"{specs.get(name, '')}unknown parameter {name!r} of model {model.name}; "
                                  f"parameters: {', '.join(p0)}")
     if "margins" in study.compute:
         # what `mgtool margins` does: build the MarginAnalysis, which refuses a
