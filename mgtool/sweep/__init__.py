@@ -14,6 +14,10 @@ JSON file in ``<out>.parts/`` (temporary file in the same directory, then
 :func:`os.replace`, so a killed process leaves either the whole record or
 none).  Rerunning the same study reads those records, computes only the
 missing points and assembles the dataset again (also written atomically).
+Records of another study, or of this study after its model file was edited
+(the fingerprint covers the file's sha256), are refused, and so is anything
+at ``out`` that is not this study's dataset; a study above
+:data:`~mgtool.sweep.grid.MAX_POINTS` points is refused from its counts.
 A point that fails records its error; the study goes on.
 
 Execution.  Points run on local processes (:class:`concurrent.futures.
