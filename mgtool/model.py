@@ -906,8 +906,7 @@ class HybridModel:
             r_rad = self.ratios(p)
             t_sec = 1.0 / f[section_mesh]
             revs = {b: abs(g * w_ref) * t_sec / (2 * math.pi) for b, g in r_rad.items()}
-            note = (f"tooth counts {z} are not whole numbers in tooth ratio: the train has no common period; "
-                    f"analyse over a chosen number of cycles of mesh {sec!r} instead")
+            note = f"tooth counts {z} are not whole numbers in tooth ratio: the train has no common period"
             return TrainPeriod(cyc, t_sec, section_mesh, 1, revs, rational=False, note=note)
         g = self.tooth_ratios(p)
         q = [Fraction(z[j][0]) * abs(g[m.a]) for j, m in enumerate(self.meshes)]
@@ -922,8 +921,7 @@ class HybridModel:
         notes = []
         if too_long:
             notes.append(f"the train period is {cycles[fastest]} cycles of mesh {fastest!r} "
-                         f"({seconds:.6g} s), more than {LONG_TRAIN_CYCLES}: analyse over a chosen "
-                         f"number of cycles of mesh {sec!r} instead")
+                         f"({seconds:.6g} s), more than {LONG_TRAIN_CYCLES}")
         if drift > 1e-9:
             notes.append(f"the base radii are in tooth ratio only to {drift:.3g} cycles per "
                          f"period: the motion is not exactly periodic over {seconds:.6g} s")

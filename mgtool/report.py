@@ -21,7 +21,7 @@ UNITS = {
     "operating_point.omega_m": "rad/s (speed of the reference body, the motor rotor)",
     "operating_point.slip": "1",
     "operating_point.f_mesh": "Hz",
-    "steady_state.period": "s (one mesh period of the steady motion; the motion repeats after mesh_cycles_per_period of them)",
+    "steady_state.period": "s (one Poincare section of the steady motion: one cycle of the first mesh, for a train one train period; the motion repeats after mesh_cycles_per_period of them)",
     "steady_state.mesh_force": "N",
     "steady_state.span": "s (the analysed span)",
     "steady_state.meshes.*.force": "N", "steady_state.meshes.*.static_force": "N",

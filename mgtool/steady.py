@@ -577,14 +577,33 @@ def train_section_cycles(model, p: ParameterSet, w: float, cycles: int | None = 
         if not (isinstance(cycles, (int, np.integer)) and not isinstance(cycles, bool) and cycles >= 1):
             raise MgtoolError(f"section_cycles = {cycles!r} must be a whole number >= 1 (cycles of "
                               f"mesh {model.meshes[0].name!r} per Poincare section)")
+        if len(model.meshes) >= 2:
+            # the section must be a whole train period: after fewer cycles the
+            # other meshes are in other phases of their stiffness, so the
+            # motion does not return there and a small mismatch of the
+            # continuous states proves nothing (measured: 1 cycle of a
+            # 23:61/19:53/17:47 train passed as periodic, mesh 2's force 617
+            # N at the section's start and 810 N at its end)
+            tp = model.train_period(p, w)
+            if not tp.rational:
+                raise MgtoolError(f"{tp.note or 'the train period is not a whole number of mesh cycles'}: "
+                                  f"no section of whole cycles of mesh {model.meshes[0].name!r} returns "
+                                  f"every mesh to its phase, so the train has no periodic motion to find")
+            if cycles % tp.section_cycles:
+                raise MgtoolError(f"section_cycles = {cycles} is not a whole multiple of the train period "
+                                  f"({tp.section_cycles} cycles of mesh {model.meshes[0].name!r}): the "
+                                  f"other meshes are in other stiffness phases after {cycles} cycle(s), so "
+                                  f"the motion does not return there; give a multiple of {tp.section_cycles}")
         return int(cycles)
     if len(model.meshes) < 2:
         return 1
     tp = model.train_period(p, w)
-    if not tp.rational or tp.too_long:
-        raise MgtoolError(f"{tp.note or 'the train period is not a whole number of mesh cycles'}; "
-                          f"give section_cycles=N to analyse over N cycles of mesh "
-                          f"{model.meshes[0].name!r} instead (its Poincare section every N cycles)")
+    if not tp.rational:
+        raise MgtoolError(f"{tp.note or 'the train period is not a whole number of mesh cycles'}: the train "
+                          f"has no periodic motion to find")
+    if tp.too_long:
+        raise MgtoolError(f"{tp.note}; refused rather than a long silent run: in Python pass "
+                          f"section_cycles={tp.section_cycles} to steady_state to run it anyway")
     return int(tp.section_cycles)
 
 
@@ -824,35 +843,50 @@ def steady_state(model, p: ParameterSet, options: SolverOptions = SolverOptions(
     if jacobian is None and start is not None:
         jacobian = start.jacobian
     if method == "newton" and max_periods > 0:
-        y0 = coords.to_section(x0, w)
-        J0 = jacobian if jacobian is not None and np.shape(jacobian) == (len(y0), len(y0)) else \
-            linearised_jacobian(model, p, w, coords, ncyc)
-        nres = _newton(smap, p, w, coords, y0, J0, tol, max_newton, options, rebuild_first=jacobian is None)
-        runs = smap.calls
-        mu = np.linalg.eigvals(nres.B + np.eye(len(y0)))
-        rho = float(np.max(np.abs(mu))) if mu.size else 0.0
-        if nres.converged and rho < 1.0:
-            res = _analyse(model, p, w, sim, coords, nres.y, ncyc, analyse_periods, tol, options, nres)
-            if res is not None:
-                sol_run, mismatch, chord = res
-                how = (f"periodic with period {_period_text(1, ncyc)}; "
-                       f"Newton shooting: {nres.steps} step(s), {runs} map evaluation(s) "
-                       f"from {'the given start state' if start is not None else 'the static equilibrium'}"
-                       + (f"{' and the given Jacobian' if jacobian is not None else ''}; "
-                          f"verified by the event-located flow (mismatch {mismatch:.2e} < tol {tol:g}"
-                          + (f", after {chord} chord step(s) on it" if chord else "") + ")"))
-                return _result(model, p, w, sim, sol_run, True, 1, runs + chord, mismatch, tol, how,
-                               "newton", nres.B + np.eye(len(y0)), mu, ncyc, analyse_periods, wall, 0.0,
-                               smap)
-            note = "Newton's fixed point did not pass the event-located check"
-        elif nres.converged:
-            note = (f"Newton's fixed point does not attract (estimated multiplier |mu| = {rho:.4f} >= 1)")
-            x0 = coords.to_state(nres.y, w)
-        else:
-            note = f"Newton {nres.reason}"
-            if np.all(np.isfinite(nres.y)) and nres.err < 1e-2:
+        # from the given start (a neighbour's) and, where that fails, once
+        # more from the static equilibrium before the run-in: with several
+        # coexisting motions a neighbour's start can lead Newton astray where
+        # the cold start converges (measured on the rattle model at Omega =
+        # 1000 rad/s warm from 800: the run-in then landed on another motion)
+        tries = [(x0, jacobian, start is not None)]
+        if start is not None:
+            tries.append((static_equilibrium(model, p, w), None, False))
+        notes = []
+        for x_try, J_try, warm in tries:
+            x0 = x_try  # the run-in's start if this try fails (its Newton's iterate where usable)
+            y0 = coords.to_section(x_try, w)
+            J0 = J_try if J_try is not None and np.shape(J_try) == (len(y0), len(y0)) else \
+                linearised_jacobian(model, p, w, coords, ncyc)
+            nres = _newton(smap, p, w, coords, y0, J0, tol, max_newton, options, rebuild_first=J_try is None)
+            runs = smap.calls
+            mu = np.linalg.eigvals(nres.B + np.eye(len(y0)))
+            rho = float(np.max(np.abs(mu))) if mu.size else 0.0
+            origin = "the given start state" if warm else "the static equilibrium"
+            if nres.converged and rho < 1.0:
+                res = _analyse(model, p, w, sim, coords, nres.y, ncyc, analyse_periods, tol, options, nres)
+                if res is not None:
+                    sol_run, mismatch, chord = res
+                    how = (f"periodic with period {_period_text(1, ncyc)}; "
+                           f"Newton shooting: {nres.steps} step(s), {runs} map evaluation(s) "
+                           + (f"in all, the last run from {origin}" if notes else f"from {origin}")
+                           + (f"{' and the given Jacobian' if J_try is not None else ''}; "
+                              f"verified by the event-located flow (mismatch {mismatch:.2e} < tol {tol:g}"
+                              + (f", after {chord} chord step(s) on it" if chord else "") + ")")
+                           + (f" [from the given start state: {notes[0]}]" if notes else ""))
+                    return _result(model, p, w, sim, sol_run, True, 1, runs + chord, mismatch, tol, how,
+                                   "newton", nres.B + np.eye(len(y0)), mu, ncyc, analyse_periods, wall, 0.0,
+                                   smap)
+                note = "Newton's fixed point did not pass the event-located check"
+            elif nres.converged:
+                note = (f"Newton's fixed point does not attract (estimated multiplier |mu| = {rho:.4f} >= 1)")
                 x0 = coords.to_state(nres.y, w)
-        note += "; run-in used instead"
+            else:
+                note = f"Newton {nres.reason}"
+                if np.all(np.isfinite(nres.y)) and nres.err < 1e-2:
+                    x0 = coords.to_state(nres.y, w)
+            notes.append(note)
+        note = "; ".join(f"from {'the given start state' if i == 0 and start is not None else 'the static equilibrium'}: "
+                         f"{n}" for i, n in enumerate(notes)) + "; run-in used instead"
     # run-in
     out = _run_in(model, p, w, sim, coords, x0, tol, max_periods, min_periods, max_period_multiple,
                   analyse_periods, options, wall, max_wall_time, ncyc)

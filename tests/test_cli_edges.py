@@ -129,3 +129,30 @@ def test_a_model_file_that_calls_sys_exit(tmp_path, capsys, source, needle):
     f.write_text(source)
     assert main(["modal", "--model", str(f)]) == 2
     _one_line_error(capsys, [needle])
+
+
+def test_set_makes_a_default_valid(tmp_path, capsys):
+    """A model whose default contact ratio its long ramps do not allow: the
+    user's --set is checked with the defaults, not after them."""
+    f = tmp_path / "long_ramps.py"
+    f.write_text('''from mgtool.model import ModelBuilder, trapezoidal_stiffness
+from mgtool.models import paper_4dof
+from mgtool.motor import add_induction_motor
+
+
+def build():
+    b = ModelBuilder("long_ramps", paper_4dof.PARAMETERS)
+    P = b.p
+    b.body("motor", P["J_m"]); b.body("gear1", P["J_1"]); b.body("gear2", P["J_2"]); b.body("load", P["J_l"])
+    b.shaft("shaft_m1", "motor", "gear1", P["k_m1"], P["c_m1"])
+    b.mesh("mesh", "gear1", "gear2", P["r_b1"], P["r_b2"], P["z_1"],
+           trapezoidal_stiffness(P["k_min"], P["k_max"], P["epsilon"], ramp=0.2), P["c_m"], P["backlash"],
+           P["gear_error"])
+    b.shaft("shaft_21", "gear2", "load", P["k_21"], P["c_21"])
+    add_induction_motor(b, "motor")
+    b.torque("load_torque", "load", lambda omega: -P["T_l"])
+    return b.build()
+''')
+    assert main(["modal", "--model", str(f)]) == 2
+    _one_line_error(capsys, ["epsilon", "1.633", "(1, 1.6)"])
+    assert main(["modal", "--model", str(f), "--set", "epsilon=1.5"]) == 0

@@ -109,6 +109,23 @@ def test_train_period_too_long_says_so(reducer):
         train_steady_state(reducer, p)
 
 
+def test_a_section_that_is_not_a_whole_train_period_is_refused(reducer):
+    """After fewer cycles than the train period the other mesh is in
+    another stiffness phase: the motion does not return to that section,
+    so such a section is refused; the too-long message offers the period."""
+    from mgtool.steady import steady_state, train_section_cycles
+    p = reducer.default_params()
+    w = p["Omega"]
+    assert train_section_cycles(reducer, p, w, 60) == 60  # two train periods
+    for n in (1, 23, 31):
+        with pytest.raises(MgtoolError, match=f"section_cycles = {n} is not a whole multiple of the train "
+                                              f"period \\(30 cycles"):
+            steady_state(reducer, p, section_cycles=n)
+    q = reducer.params(z_1=17.0, z_2=211.0, z_3=13.0, z_4=29.0)
+    with pytest.raises(MgtoolError, match="section_cycles=211 to steady_state"):
+        train_section_cycles(reducer, q, q["Omega"])
+
+
 def test_single_mesh_gives_one_cycle():
     m = load_model("paper_4dof")
     p = m.default_params()

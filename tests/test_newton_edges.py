@@ -74,3 +74,22 @@ def test_the_note_counts_the_predicted_last_step(monkeypatch):
     steps, maps = map(int, re.search(r"(\d+) step\(s\), (\d+) map evaluation", ss.method_note).groups())
     assert nres.predicted and nres.reason == "converged (predicted)"  # the case this test is about
     assert maps == len(nres.history) and steps == maps
+
+
+def test_a_failed_warm_start_is_retried_cold_before_the_run_in():
+    """Two motions coexist on the rattle model at Omega = 1000 rad/s (c_m =
+    50): from the orbit at 800 rad/s Newton does not converge; the cold
+    start finds the period-1 motion a cold steady state finds (before, the
+    run-in from the warm iterate landed on a double-sided rattle)."""
+    m = load_model("gear_rattle_1dof")
+    s800 = steady_state(m, m.params(Omega=800.0, c_m=50.0))
+    p = m.params(Omega=1000.0, c_m=50.0)
+    cold = steady_state(m, p)
+    warm = steady_state(m, p, start=s800.section_state())
+    assert cold.method == warm.method == "newton" and warm.periodic
+    assert "the last run from the static equilibrium" in warm.method_note
+    assert "[from the given start state: Newton" in warm.method_note
+    a, b = cold.summary(), warm.summary()
+    rng = a["max"] - a["min"]
+    for key in ("min", "max", "mean"):
+        assert abs(a[key] - b[key]) < 1e-7 * rng, key

@@ -264,14 +264,18 @@ def check_output_dir(path: str, option: str) -> None:
 def _setup(args):
     from ..loading import load_model
     model = load_model(args.model)
-    p = model.default_params()
-    if args.params:
-        p = p.load(args.params)
+    assigned = {}
     if args.set:
         from ..contract import warn_unused
         assigned = parse_assignments(args.set, model.parameters)  # SI floats, names checked
         warn_unused(model, assigned, "--set")
-        p = p.replace(**assigned)
+    # the defaults with the user's values checked together (a default that
+    # only a --set value makes valid is not refused before it applies)
+    p = model.params(**assigned)
+    if args.params:
+        p = p.load(args.params)
+        if assigned:
+            p = p.replace(**assigned)  # --set over the file
     return model, p, solver_options(args)
 
 
