@@ -255,3 +255,19 @@ def test_records_without_a_study_json_are_refused(tmp_path):
     with pytest.raises(ParameterError, match="no study.json"):
         run_sweep(Study(RATTLE, {}, (parse_axis("T_drag=3,4"),)), out, workers=1, progress=False)
     assert not out.exists()
+
+
+def test_a_parameter_both_set_and_varied_is_refused(tmp_path, capsys):
+    out = tmp_path / "s.nc"
+    assert main(["sweep", "--grid", "J_l=3e-4,5e-4", "--set", "J_l=1e-3", "--out", str(out)]) == 2
+    assert "--set J_l" in _one_line_error(capsys)
+    with pytest.raises(ParameterError, match="both varied and set"):
+        run_sweep(Study("paper_4dof", {"J_l": 1e-3}, (parse_axis("J_l=3e-4,5e-4"),)), out)
+    assert not out.exists()
+
+
+def test_steady_tolerance_is_checked_before_any_work(tmp_path, capsys):
+    out = tmp_path / "s.nc"
+    assert main(["sweep", "--grid", "J_l=3e-4,5e-4", "--steady-tol", "1e300", "--out", str(out)]) == 2
+    assert "--steady-tol" in _one_line_error(capsys)
+    assert not out.exists() and not parts_dir(out).exists()

@@ -54,6 +54,18 @@ def cmd_sweep(args):
                     "ranges": {k: list(v) for k, v in ranges.items()}}
     elif args.vary:
         raise ParameterError("--vary gives sampling ranges; use it with --sample")
+    varied = [a.name for a in axes] + list(names)
+    if args.set:
+        twice = sorted(set(varied) & set(assigned))
+        if twice:
+            raise ParameterError(f"--set {', '.join(twice)} and the study's points both give {', '.join(twice)}: "
+                                 f"the points would silently win; drop the --set")
+    from_file = sorted(set(varied) & set(base))
+    if from_file:  # a saved parameter set holds every value: the study varies these
+        import warnings
+        warnings.warn(f"--params {args.params}: the study varies {', '.join(from_file)}; the file's value(s) "
+                      f"are not used", UserWarning, stacklevel=1)
+        base = {k: v for k, v in base.items() if k not in from_file}
     opts = solver_options(args)
     study = Study(args.model, base, axes, tuple(names), points, compute, opts, args.steady_tol, sampling)
     if args.plot:  # what the plot needs is checked now, not after the run

@@ -281,6 +281,12 @@ def validate(study: Study):
     varied = study.varied
     if len(set(varied)) != len(varied):
         raise ParameterError(f"parameter(s) varied twice: {sorted({v for v in varied if varied.count(v) > 1})}")
+    both = sorted(set(varied) & set(study.base))
+    if both:
+        raise ParameterError(f"parameter(s) {', '.join(both)} both varied and set (--set/--params): the study "
+                             f"would vary them and silently drop the set value; give each one way")
+    from ..steady import check_tolerance
+    check_tolerance("--steady-tol", study.tol)
     specs = {a.name: f"--grid {a.spec}: " for a in study.axes if a.spec}
     for name in varied:
         if name not in p0:
