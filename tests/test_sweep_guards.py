@@ -271,3 +271,20 @@ def test_steady_tolerance_is_checked_before_any_work(tmp_path, capsys):
     assert main(["sweep", "--grid", "J_l=3e-4,5e-4", "--steady-tol", "1e300", "--out", str(out)]) == 2
     assert "--steady-tol" in _one_line_error(capsys)
     assert not out.exists() and not parts_dir(out).exists()
+
+
+def test_a_train_sweep_stores_every_mesh(tmp_path):
+    """Each mesh of a two-stage reducer has its forces in the dataset (before,
+    only the first mesh's), equal to the steady state's own summary."""
+    from mgtool.loading import load_model
+    from mgtool.steady import steady_state
+    study = Study("two_stage_reducer", {}, (parse_axis("T_l=60,80"),), compute=("steady",))
+    ds = run_sweep(study, tmp_path / "t.nc", workers=1, progress=False)
+    m = load_model("two_stage_reducer")
+    ss = steady_state(m, m.params(T_l=80.0), tol=study.tol)
+    for mesh, suffix in (("mesh1", ""), ("mesh2", "_mesh2")):
+        s = ss.summary(mesh)
+        for q in ("min", "max", "mean"):
+            v = float(ds[f"mesh_force_{q}{suffix}"].sel(T_l=80.0))
+            assert v == pytest.approx(s[q], rel=1e-7, abs=1e-7 * (s["max"] - s["min"])), (mesh, q)
+        assert ds[f"mesh_force_max{suffix}"].attrs["units"] == "N"

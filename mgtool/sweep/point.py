@@ -110,6 +110,10 @@ def compute_point(model_spec: str, options: SolverOptions, tol: float, base: dic
                         mesh_force_rms=s["rms"], separation=float(s["separation"]),
                         periodic=float(ss.periodic), period=float(ss.period),
                         period_multiple=float(ss.k_periodic), section_mismatch=float(ss.mismatch))
+            for m in model.meshes[1:]:  # the other meshes of a train, named by their mesh
+                s = ss.summary(m.name)
+                vals.update({f"mesh_force_{q}_{m.name}": s[q] for q in ("min", "max", "mean", "rms")})
+                vals[f"separation_{m.name}"] = float(s["separation"])
         if "margins" in compute:
             vals.update(_margins(an, p, ss, strs))
         if "spectrum" in compute:

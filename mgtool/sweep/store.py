@@ -272,10 +272,18 @@ def _prepare_parts(study: Study, out: Path, meta: dict) -> Path:
 
 
 # ------------------------------------------------------------------ the dataset
-def _var_table(study: Study, margin_names) -> dict:
+def _var_table(study: Study, margin_names, meshes=()) -> dict:
+    """Variables of the study's dataset; ``meshes`` the model's mesh names
+    (the first mesh's forces are ``mesh_force_*``, another mesh's
+    ``mesh_force_*_NAME`` and ``separation_NAME``)."""
     t = {}
     if "steady" in study.compute:
         t.update(STEADY_VARS)
+        for name in meshes[1:]:
+            for q in ("min", "max", "mean", "rms"):
+                u, ln = STEADY_VARS[f"mesh_force_{q}"]
+                t[f"mesh_force_{q}_{name}"] = (u, f"{ln} of mesh {name}")
+            t[f"separation_{name}"] = ("1", f"tooth separation of mesh {name} in the analysed cycles (flag 0/1)")
     if "margins" in study.compute:
         for k in margin_names:
             for pat, (u, ln) in MARGIN_VARS.items():
@@ -299,7 +307,7 @@ def assemble(study: Study, records: dict, meta: dict):
     p0 = model.default_params().replace(**study.base)
     shape = study.shape
     n = int(np.prod(shape))
-    table = _var_table(study, tuple(TSPDR().points))
+    table = _var_table(study, tuple(TSPDR().points), tuple(m.name for m in model.meshes))
     strings = ["status", "error"]
     if "margins" in study.compute:
         strings.append("motion_mode")
