@@ -22,7 +22,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from .errors import SearchError
+from .errors import ParameterError, SearchError
 
 
 #: How a search ended (``CriticalValue.status``).
@@ -74,6 +74,21 @@ def _x(q, log):
 
 def _q(x, log):
     return math.exp(x) if log else x
+
+
+def check_search_parameter(p, name: str, option: str = "--param", what: str = "search") -> None:
+    """Raise :class:`~mgtool.errors.ParameterError` unless ``name`` is a
+    parameter of the set ``p`` that varies continuously: a whole-number
+    parameter (a tooth count) has no value between two integers for a
+    search, continuation or inversion to try.  ``option`` and ``what`` name
+    the argument and the procedure in the message."""
+    if name not in p:
+        raise ParameterError(f"{option} {name!r}: not a parameter of the model; parameters: {', '.join(p)}")
+    spec = p.specs[name]
+    if spec.integer:
+        raise ParameterError(f"{option} {name}: a whole-number parameter (range {spec.range_text()}) cannot "
+                             f"be the {what} parameter: the {what} moves it continuously; run the whole "
+                             f"numbers one by one (--set {name}=N) instead")
 
 
 class _Budget(Exception):

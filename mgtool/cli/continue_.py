@@ -18,7 +18,7 @@ def cmd_continue(args):
     from ..progress import activity
     from ..report import write_json
     from ..bifurcation import MAX_K, MAX_STEPS, check_continuation
-    from .tspdr import check_search_parameter
+    from ..search import check_search_parameter
     model, p, opts = _setup(args)
     lo, hi = parse_pair(args.range, increasing=False)
     check_search_parameter(p, args.param, what="continuation")

@@ -196,7 +196,7 @@ def cmd_modal(args):
 def _check_inversion_args(args, model, p):
     """``--target-frequency``, ``--mode``, ``--param``, ``--bounds`` of an
     inversion, before any work."""
-    from .tspdr import check_search_parameter
+    from ..search import check_search_parameter
     check_search_parameter(p, args.param, what="inversion")
     args.mode = 2 if args.mode is None else args.mode
     n_modes = len(model.free_bodies)

@@ -179,19 +179,6 @@ def _margin_names(text: str, config) -> tuple:
     return tuple(names)
 
 
-def check_search_parameter(p, name: str, option: str = "--param", what: str = "search") -> None:
-    """The ``--param`` of a search or continuation: a parameter of the model
-    that varies continuously (a whole-number parameter such as a tooth count
-    has no value between two integers for the search to try)."""
-    if name not in p:
-        raise ParameterError(f"{option} {name!r}: not a parameter of the model; parameters: {', '.join(p)}")
-    spec = p.specs[name]
-    if spec.integer:
-        raise ParameterError(f"{option} {name}: a whole-number parameter (range {spec.range_text()}) cannot "
-                             f"be the {what} parameter: the {what} moves it continuously; run the whole "
-                             f"numbers one by one (--set {name}=N) instead")
-
-
 def _searched(key: str, config) -> tuple[str, str]:
     """Unit and name of the values a search of margin ``key`` follows (its
     history): Eq. (10) in rad/s, the orbit-energy Eq. (9) in 1, else the
@@ -209,7 +196,7 @@ def cmd_critical(args):
     from ..margins import MarginAnalysis, load_for_reading, reading
     from ..progress import bar, callback
     from ..report import write_json
-    from ..search import explain
+    from ..search import check_search_parameter, explain
     from ..tspdr import critical_values
     model, p, opts = _setup(args)
     lo, hi = parse_pair(args.range)
