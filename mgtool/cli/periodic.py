@@ -41,6 +41,13 @@ def cmd_periodic(args):
     from ..report import write_json
     from ..bifurcation import MAX_K
     from ..errors import ParameterError
+    for opt, v, top, why in (("--transient", args.transient, 1_000_000, "mesh cycles, ~1 ms each"),
+                             ("--max-iter", args.max_iter, 100, "Newton steps, each k shootings of a cycle; "
+                                                                "Newton converges in a handful or not at all")):
+        if v > top:
+            raise ParameterError(f"{opt} {v} is outside the allowed range 0..{top} ({why})"
+                                 if opt == "--transient" else
+                                 f"{opt} {v} is outside the allowed range 1..{top} ({why})")
     if args.k > MAX_K:
         raise ParameterError(f"--k {args.k} is outside the allowed range 1..{MAX_K}: the monodromy of k mesh "
                              f"cycles costs k times one (~0.3 s each for paper_4dof) at every Newton step; "
@@ -77,8 +84,8 @@ def add(sub, common):
     common(sp)
     sp.add_argument("--k", type=int_at_least(1), default=1, help="period in mesh cycles (default 1, at most 64)")
     sp.add_argument("--transient", type=int_at_least(0), default=10,
-                    help="mesh cycles from the static equilibrium before Newton (default 10)")
+                    help="mesh cycles from the static equilibrium before Newton (default 10, at most 1,000,000)")
     sp.add_argument("--tol", type=positive_float, default=1e-10,
                     help="scaled section residual (default 1e-10)")
-    sp.add_argument("--max-iter", type=int_at_least(1), default=12, help="Newton steps (default 12)")
+    sp.add_argument("--max-iter", type=int_at_least(1), default=12, help="Newton steps (default 12, at most 100)")
     sp.set_defaults(func=cmd_periodic)

@@ -9,6 +9,9 @@ from .common import _hint_suffix, _setup, int_at_least, register
 
 #: memory the recorded analysed cycles may take (bytes; docs/cli.md, "Budgets")
 MEMORY_BUDGET = 2e9
+#: mesh cycles of run-in at most (``--max-periods``; ~1 ms each for
+#: paper_4dof, so about 20 min at the limit; the studies use up to 20,000)
+MAX_RUN_IN = 1_000_000
 
 
 def check_cycles(model, opts, cycles: int, option: str = "--cycles") -> None:
@@ -32,6 +35,9 @@ def cmd_simulate(args):
     from ..progress import activity
     from ..report import plot_steady, steady_dict, write_json
     from ..simulate import steady_state
+    if args.max_periods > MAX_RUN_IN:
+        raise ParameterError(f"--max-periods {args.max_periods} is outside the allowed range 1..{MAX_RUN_IN} "
+                             f"(mesh cycles of run-in, ~1 ms each: the limit is about 20 min)")
     model, p, opts = _setup(args)
     check_cycles(model, opts, args.cycles)
     with activity("simulate: steady state", enabled=not args.no_progress):
@@ -69,6 +75,6 @@ def add(sub, common):
                     help="mesh cycles analysed after the run-in (default 3; at most what fits 2 GB of "
                          "recorded samples, ~10,000 for paper_4dof)")
     sp.add_argument("--max-periods", type=int_at_least(1), default=3000,
-                    help="mesh cycles of run-in at most before giving up (default 3000)")
+                    help="mesh cycles of run-in at most before giving up (default 3000, at most 1,000,000)")
     sp.add_argument("--save-params", metavar="FILE.toml", help="write the parameter set used")
     sp.set_defaults(func=cmd_simulate)
