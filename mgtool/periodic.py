@@ -171,6 +171,20 @@ class PeriodicOrbit:
 
 
 # ------------------------------------------------------------------ solver
+def shooting_unsupported(model) -> str | None:
+    """Why :class:`PeriodicSolver` cannot shoot on ``model`` (None: it can),
+    known from the model alone, before any work."""
+    if not model.meshes:
+        return f"model {model.name!r} has no gear mesh: no mesh-cycle section"
+    a = model.meshes[0].a
+    if model.builder.reference_speed is not None and a in model.free_bodies:
+        return (f"model {model.name!r} prescribes the speed of {model.builder.reference!r} while the first "
+                f"mesh's driving body {a!r} is free: the flow is non-autonomous and a section on {a!r}'s "
+                f"angle is not a Poincare section; shooting and Floquet multipliers do not handle this yet "
+                f"(the steady state does: mgtool simulate)")
+    return None
+
+
 class PeriodicSolver:
     """Compiled Poincare map and monodromy machinery for one model.
 
@@ -347,12 +361,9 @@ class PeriodicSolver:
         wall = _time.perf_counter()
         m = self.model
         w = operating_speed(m, p) if w_ref is None else w_ref
-        if m.builder.reference_speed is not None and self.anchor in m.free_bodies:
-            raise SolverError(
-                f"model {m.name!r} prescribes the speed of {m.builder.reference!r} while the first mesh's "
-                f"driving body {self.anchor!r} is free: the flow is non-autonomous and a section on "
-                f"{self.anchor!r}'s angle is not a Poincare section; shooting and Floquet multipliers do "
-                f"not handle this yet (the steady state does: mgtool simulate)")
+        why = shooting_unsupported(m)
+        if why:
+            raise SolverError(why)
         k_user, k = k, k * train_section_cycles(m, p, w)
         g = m.ratios(p)
         self.sim.calls = self.sim.steps = 0

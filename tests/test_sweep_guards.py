@@ -288,3 +288,35 @@ def test_a_train_sweep_stores_every_mesh(tmp_path):
             v = float(ds[f"mesh_force_{q}{suffix}"].sel(T_l=80.0))
             assert v == pytest.approx(s[q], rel=1e-7, abs=1e-7 * (s["max"] - s["min"])), (mesh, q)
         assert ds[f"mesh_force_max{suffix}"].attrs["units"] == "N"
+
+
+SPEED_DRIVEN = '''from mgtool.model import ModelBuilder, constant_stiffness
+from mgtool.params import Parameter, ParameterTable
+
+PARAMETERS = ParameterTable((Parameter("J_2", "kg m^2", 1e-4, lower=0.0, lower_open=True),
+                             Parameter("T_l", "N m", 2.0)))
+
+
+def build():
+    b = ModelBuilder("speed_driven", PARAMETERS)
+    b.body("motor", 0.0, kinematic_speed=100.0)
+    b.body("pinion", 1e-4)
+    b.body("wheel", b.p["J_2"])
+    b.shaft("s1", "motor", "pinion", 1e5, 5.0)
+    b.mesh("mesh", "pinion", "wheel", 0.05, 0.05, 20, constant_stiffness(1e8), 50.0)
+    b.torque("load", "wheel", lambda w: -b.p["T_l"])
+    return b.build()
+'''
+
+
+def test_floquet_on_a_model_shooting_cannot_handle_is_refused_before_work(tmp_path, capsys):
+    """A speed-prescribed motor ahead of a free pinion: a section on the
+    pinion's angle is no Poincare section; the sweep said so at every point
+    (all failed, exit 1), now once before any (exit 2)."""
+    f = tmp_path / "speed_driven.py"
+    f.write_text(SPEED_DRIVEN)
+    out = tmp_path / "s.nc"
+    assert main(["sweep", "--model", str(f), "--grid", "T_l=1,2", "--compute", "steady,floquet",
+                 "--out", str(out)]) == 2
+    assert "--compute floquet" in _one_line_error(capsys)
+    assert not out.exists()

@@ -275,6 +275,10 @@ def validate(study: Study):
                              f"{', '.join(bad) or '(none given)'}; choose from {', '.join(COMPUTE)}")
     if "floquet" in study.compute:
         _floquet_function()
+        from ..periodic import shooting_unsupported
+        why = shooting_unsupported(model)
+        if why:
+            raise ParameterError(f"--compute floquet: {why}; drop floquet from --compute")
     if study.is_grid == bool(study.names or study.points):
         raise ParameterError("give either grid axes (--grid) or a list of points (--points / --sample), "
                              "not both and not neither")
