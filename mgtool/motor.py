@@ -153,7 +153,10 @@ def operating_speed(model, p) -> float:
             lo, hi = max(lo, min(a, c)), min(hi, max(a, c))
     if not math.isfinite(lo) or not math.isfinite(hi):
         raise OperatingPointError(
-            f"model {model.name!r} declares no stable drive speed range; cannot find an operating point")
+            f"model {model.name!r} declares no stable drive speed range, so no operating point can be "
+            f"found: give the driving torque law one (ModelBuilder.torque(name, body, law, "
+            f"stable_speed=lambda: (lo, hi)), the speeds in rad/s where the driver is stable; an induction "
+            f"motor's add_induction_motor does so), or prescribe a body's speed (body(..., kinematic_speed=))")
     Rb = fast(Rd, model)
 
     def r(v):

@@ -79,7 +79,7 @@ def test_output_folder_checks(tmp_path):
     ns = argparse.Namespace(out_dir=str(tmp_path / "new" / "deeper"))
     _check_outputs(ns)  # made by the command: its nearest existing folder is writable
     (tmp_path / "file").write_text("x")
-    with pytest.raises(ParameterError, match="not a folder"):
+    with pytest.raises(ParameterError, match="not a directory"):
         _check_outputs(argparse.Namespace(out_dir=str(tmp_path / "file")))
     with pytest.raises(ParameterError, match="empty"):
         _check_outputs(argparse.Namespace(out_dir=""))

@@ -248,12 +248,12 @@ def check_output_dir(path: str, option: str) -> None:
     made (its nearest existing ancestor a writable folder)."""
     p = Path(path)
     if p.exists() and not p.is_dir():
-        raise ParameterError(f"{option} {path}: exists and is not a folder")
+        raise ParameterError(f"{option} {path}: exists and is not a directory")
     probe_in = p.absolute()
     while not probe_in.exists():  # the folders are made: the nearest existing one must take them
         probe_in = probe_in.parent
     if not probe_in.is_dir():
-        raise ParameterError(f"{option} {path}: {probe_in} is not a folder")
+        raise ParameterError(f"{option} {path}: {probe_in} is not a directory")
     try:
         with tempfile.NamedTemporaryFile(dir=probe_in, prefix=".mgtool-probe-"):
             pass
