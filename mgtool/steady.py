@@ -770,6 +770,24 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
 MAX_TOL = 1e-2
 
 
+def check_recording(model, options: SolverOptions, cycles: int, what: str) -> None:
+    """Refuse, before any work, analysed cycles whose recorded samples would
+    exceed :data:`mgtool.spectrum.MEMORY_BUDGET`: ``points_per_period``
+    samples per cycle (plus both sides of every event, counted as 5 % more)
+    of :func:`mgtool.spectrum.bytes_per_sample` each (0.2 MB per cycle for
+    paper_4dof, measured; a period-k motion records k times more); ``what``
+    names the option and its value in the message."""
+    from .spectrum import MEMORY_BUDGET, bytes_per_sample
+    per_cycle = 1.05 * options.points_per_period * bytes_per_sample(model.nx)
+    top = int(MEMORY_BUDGET // per_cycle)
+    if cycles > top:
+        samples = 1.05 * options.points_per_period * cycles
+        raise ParameterError(
+            f"{what} would record ~{samples:.3g} samples of {model.nx} states "
+            f"(~{cycles * per_cycle / 1e9:.3g} GB); at most {top} cycles fit the {MEMORY_BUDGET / 1e9:g} GB "
+            f"memory budget at points_per_period = {options.points_per_period}: analyse fewer cycles")
+
+
 def check_tolerance(name: str, v) -> None:
     """A periodicity tolerance in (0, MAX_TOL] (scaled section mismatch)."""
     if not (isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and 0 < v <= MAX_TOL):
@@ -836,6 +854,8 @@ def steady_state(model, p: ParameterSet, options: SolverOptions = SolverOptions(
     w = operating_speed(model, p)
     coords = SectionCoordinates(model, p)
     ncyc = train_section_cycles(model, p, w, section_cycles)
+    check_recording(model, options, analyse_periods * ncyc,
+                    f"steady-state analyse_periods = {analyse_periods} ({analyse_periods * ncyc} mesh cycles)")
     x0 = static_equilibrium(model, p, w) if start is None else start.state(model, coords.ratios, w)
     smap = _section_map(sim, ncyc)
     smap.calls = smap.steps = 0

@@ -195,6 +195,11 @@ def critical_values(model_spec: str = "paper_4dof", base: dict | None = None, pa
     bad = [n for n in names if n not in config.points]
     if bad:
         raise SearchError(f"unknown margin(s) {bad}; margins are {list(config.points)}")
+    from .search import check_search_parameter
+    check_search_parameter(p0, param, "search parameter")
+    # what every worker builds, once here: a model the margins cannot read
+    # fails now (a worker's initializer raising broke the pool before)
+    MarginAnalysis(model, options, config, mesh=mesh)
     log = lo > 0
     grid = np.geomspace(lo, hi, scan_points) if log else np.linspace(lo, hi, scan_points)
     workers = workers or min(2, os.cpu_count() or 1)

@@ -156,3 +156,21 @@ def build():
     assert main(["modal", "--model", str(f)]) == 2
     _one_line_error(capsys, ["epsilon", "1.633", "(1, 1.6)"])
     assert main(["modal", "--model", str(f), "--set", "epsilon=1.5"]) == 0
+
+
+def test_critical_values_refuses_before_starting_workers():
+    """The library's search checks what its workers would build: a model the
+    margins cannot read (its initializer raising broke the process pool)
+    and a whole-number search parameter, before any process starts."""
+    from mgtool.errors import ModelError
+    from mgtool.tspdr import critical_values
+    with pytest.raises(ModelError, match="does not split the train"):
+        critical_values("parametric_duffing", param="Omega", lo=1.0, hi=3.0)
+    with pytest.raises(ParameterError, match="whole-number parameter"):
+        critical_values(param="z_1", lo=10.0, hi=40.0)
+
+
+def test_steady_state_refuses_a_recording_beyond_the_memory_budget():
+    m = load_model("paper_4dof")
+    with pytest.raises(ParameterError, match="analyse_periods = 1000000"):
+        steady_state(m, m.default_params(), analyse_periods=10**6)

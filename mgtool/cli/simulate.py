@@ -7,28 +7,15 @@ import sys
 from ..errors import ParameterError
 from .common import _hint_suffix, _setup, int_at_least, register
 
-#: memory the recorded analysed cycles may take (bytes; docs/cli.md, "Budgets")
-MEMORY_BUDGET = 2e9
 #: mesh cycles of run-in at most (``--max-periods``; ~1 ms each for
 #: paper_4dof, so about 20 min at the limit; the studies use up to 20,000)
 MAX_RUN_IN = 1_000_000
 
 
 def check_cycles(model, opts, cycles: int, option: str = "--cycles") -> None:
-    """Refuse, before any work, analysed cycles whose recorded samples would
-    exceed :data:`MEMORY_BUDGET`: ``points_per_period`` samples per cycle
-    (plus both sides of every event, counted as 5 % more) of
-    :func:`mgtool.spectrum.bytes_per_sample` each (0.2 MB per cycle for
-    paper_4dof; a period-k motion records k times more)."""
-    from ..spectrum import bytes_per_sample
-    per_cycle = 1.05 * opts.points_per_period * bytes_per_sample(model.nx)
-    top = int(MEMORY_BUDGET // per_cycle)
-    if cycles > top:
-        samples = 1.05 * opts.points_per_period * cycles
-        raise ParameterError(
-            f"{option} {cycles} would record ~{samples:.3g} samples of {model.nx} states "
-            f"(~{cycles * per_cycle / 1e9:.3g} GB); at most {top} cycles fit the {MEMORY_BUDGET / 1e9:g} GB "
-            f"memory budget at points_per_period = {opts.points_per_period}: analyse fewer cycles")
+    """:func:`mgtool.steady.check_recording` for ``--cycles``."""
+    from ..steady import check_recording
+    check_recording(model, opts, cycles, f"{option} {cycles}")
 
 
 def cmd_simulate(args):
