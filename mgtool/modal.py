@@ -271,6 +271,10 @@ def _equilibrium(model, p, w, t, ks):
         ref = float(np.max(np.abs(Aqq))) * max(float(np.max(np.abs(x[:n]))), 1e-12) + 1e-300
         last = float(np.max(np.abs(acc))) / ref
         dd = model.initial_mode(x, p, t, w)
+        if model.meshes:  # no load through a mesh (T_l = 0): its flank just touches, in the contact assumed
+            g = model.eval_guards(t, x, p, d, w)[0]
+            touching = np.abs(g[2::4] if contact == 1 else g[3::4]) < 1e-15
+            dd[2::ND] = np.where(touching, contact, dd[2::ND])
         if not model.meshes or np.all(dd[2::ND] == contact):
             if last > 1e-9:
                 break

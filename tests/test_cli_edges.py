@@ -174,3 +174,17 @@ def test_steady_state_refuses_a_recording_beyond_the_memory_budget():
     m = load_model("paper_4dof")
     with pytest.raises(ParameterError, match="analyse_periods = 1000000"):
         steady_state(m, m.default_params(), analyse_periods=10**6)
+
+
+def test_zero_load_is_a_touching_flank_not_a_missing_equilibrium(capsys):
+    """T_l = 0 is inside the operating range [0, ...]: the static equilibrium
+    with frozen stiffness (the phase plane's foci, the linearisation) has
+    the flank just touching; simulate and modal ran at every other command's
+    T_l = 0 but refused it here."""
+    assert main(["simulate", "--set", "T_l=0", "--json", "-"]) == 0
+    from mgtool.jsonio import loads_strict
+    out = loads_strict(capsys.readouterr().out)
+    st = out["steady_state"]
+    assert st["periodic"] is True, st
+    assert abs(st["mesh_force"]["max"]) < 1e-9 and st["separation"] is True  # no load: free flight in the backlash
+    assert main(["modal", "--set", "T_l=0"]) == 0
