@@ -123,12 +123,13 @@ def cmd_margins(args):
     if build:
         model = load_for_reading(args.model, reading(args.reading), args.marker)
     an = MarginAnalysis(model, opts, config, mesh=args.mesh)
+    from ..display import fmt
     res = an.margins(p)
     mg, ss = res.margins, res.steady
     at = ", ".join(f"{k} = {p[k]:g} {p.unit(k)}" for k in p if k == "J_l")
     print(f"margins{' at ' + at if at else ''}: "
-          + "  ".join(f"eta_{k} = {v:.6g}{' rad/s (eta_R, Eq. 10)' if mg.uses_eta_R[k] else ' [1] (Eq. 9)'}"
-                      for k, v in mg.eta.items()))
+          + "  ".join(f"eta_{k} = {fmt(v)}{' rad/s (eta_R, Eq. 10)' if mg.uses_eta_R[k] else ' [1] (Eq. 9)'}"
+                      if not math.isnan(v) else f"eta_{k} = undefined" for k, v in mg.eta.items()))
     quality = fit_quality(mg, config)
     for label, fit in mg.fits.items():
         if fit is not None:
