@@ -1084,6 +1084,40 @@ def _result(model, p, w, sim, run, periodic, k_found, n_run, mismatch, tol, msg,
     stats = {"integrator_calls": sim.calls + smap.calls, "steps": sim.steps + smap.steps,
              "map_steps": smap.steps, "wall_time": _time.perf_counter() - wall,
              "periods_run_in": n_run, "sections_analysed": nsec, "method": method}
+    if periodic and J is not None:
+        why = _slow_mode(J)
+        if why:
+            periodic, msg = False, f"{msg}; but {why}"
     sol = Solution.from_run(sim, p, w, run, "periodic" if periodic else "not_periodic", msg, stats)
     return SteadyState(sol, periodic, period, n_run, k_found, mismatch, tol, w, t_tr, means,
                        method, msg, J, mu, ncyc)
+
+
+#: the accuracy of a map evaluation along a mode that barely decays, and
+#: the uncertainty of the steady state along it past which it is not
+#: reported: measured on paper_4dof at J_l = 1e6 .. 1e10 kg m^2, the mean
+#: mesh force's error times (1 - |mu|) was 0.8-1.3e-14 (at J_l = 1e10,
+#: |mu| = 1 - 3.5e-12, the mean force was 0.23 % off T_l / r_b2 while the
+#: section test passed)
+SLOW_MODE_ACCURACY, SLOW_MODE_UNCERTAINTY = 1e-14, 1e-5
+
+
+def _slow_mode(J) -> str:
+    """Why a section-periodic result is not defensible, or ``""``: a Floquet
+    multiplier (of the Newton Jacobian ``J``) within
+    ``SLOW_MODE_ACCURACY / SLOW_MODE_UNCERTAINTY`` of the unit circle.  A
+    mode that decays by ``1 - |mu|`` per section barely changes the section
+    state, so the fixed point along it is fixed only to about
+    ``SLOW_MODE_ACCURACY / (1 - |mu|)`` of the orbit's ranges whatever the
+    tolerance: a body of very large inertia, whose mean torque balance (the
+    mean mesh force) the steady state then does not determine."""
+    mu = np.abs(np.linalg.eigvals(np.asarray(J, float))) if np.size(J) else np.zeros(0)
+    if not mu.size:
+        return ""
+    gap = abs(1.0 - float(np.max(mu)))
+    if gap * SLOW_MODE_UNCERTAINTY >= SLOW_MODE_ACCURACY:
+        return ""
+    return (f"a Floquet multiplier within {gap:.2g} of the unit circle (|mu| = {float(np.max(mu)):.15g}: "
+            f"a mode that barely decays, e.g. a body of very large inertia): along it the steady state is "
+            f"fixed only to ~{SLOW_MODE_ACCURACY / max(gap, 1e-300):.1g} of the orbit's ranges, so its mean "
+            f"torques (the mean mesh force) are not determined; not reported as periodic")

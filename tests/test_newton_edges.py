@@ -93,3 +93,19 @@ def test_a_failed_warm_start_is_retried_cold_before_the_run_in():
     rng = a["max"] - a["min"]
     for key in ("min", "max", "mean"):
         assert abs(a[key] - b[key]) < 1e-7 * rng, key
+
+
+def test_a_mode_that_barely_decays_is_not_reported_periodic():
+    """A load of 1e10 kg m^2: its slow mode (|mu| = 1 - 3.5e-12) leaves the
+    fixed point along it undetermined; the section test passed with the
+    mean mesh force 0.23 % off T_l / r_b2 (a torque balance any periodic
+    motion obeys). Reported as not periodic, with the multiplier; at
+    1e6 kg m^2 the mean force is right to 1e-6 and the result periodic."""
+    m = load_model("paper_4dof")
+    p = m.default_params().replace(J_l=1e10)
+    ss = steady_state(m, p)
+    assert not ss.periodic and "Floquet multiplier within" in ss.method_note
+    q = m.default_params().replace(J_l=1e6)
+    ok = steady_state(m, q)
+    assert ok.periodic
+    assert abs(ok.means["mesh_force"] / (q["T_l"] / q["r_b2"]) - 1) < 1e-6
