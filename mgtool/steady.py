@@ -910,9 +910,14 @@ def steady_state(model, p: ParameterSet, options: SolverOptions = SolverOptions(
     # run-in
     out = _run_in(model, p, w, sim, coords, x0, tol, max_periods, min_periods, max_period_multiple,
                   analyse_periods, options, wall, max_wall_time, ncyc)
-    sol_run, periodic, k_found, n_run, mismatch, t_tr = out
+    sol_run, periodic, k_found, n_run, mismatch, t_tr, floor_hit = out
     msg = (f"periodic with period {_period_text(k_found, ncyc)} after {n_run} run-in sections, "
            f"mismatch {mismatch:.2e} < {tol:g}" if periodic else
+           f"not periodic to tol {tol:g} after {n_run} sections of {ncyc} mesh cycle(s): consecutive sections "
+           f"differ by {mismatch:.2e}, within {NOISE_FACTOR:g} tol, while sections {floor_hit} apart agree: "
+           f"the integration's accuracy floor at this motion's amplitude, not a {floor_hit}-section motion; "
+           f"tighten --atol (or --solver angle_scale / rate_scale: the motion is small against the absolute "
+           f"tolerance) or loosen tol" if floor_hit else
            f"not periodic within {n_run} sections of {ncyc} mesh cycle(s): section mismatch {mismatch:.2e} "
            f"> tol {tol:g} (slow transient or non-periodic motion; raise max_periods or inspect the orbit)")
     if note:
@@ -1037,6 +1042,11 @@ def periodic_extension(run, copies: int, shift=None, passes=None):
     return np.concatenate(T_all), np.concatenate(X_all), np.concatenate(D_all), E_all, S_all
 
 
+#: consecutive sections within this many tol of each other are no
+#: subharmonic motion, whatever sections further apart do
+NOISE_FACTOR = 100.0
+
+
 def _run_in(model, p, w, sim, coords, x0, tol, max_periods, min_periods, max_period_multiple,
             analyse_periods, options, wall, max_wall_time, ncyc):
     ratios = coords.ratios
@@ -1044,7 +1054,7 @@ def _run_in(model, p, w, sim, coords, x0, tol, max_periods, min_periods, max_per
     t, x, d = 0.0, x0, d0
     hist = [_shape(model, ratios, x0)]
     ranges = None
-    periodic, k_found, mismatch = False, 1, math.inf
+    periodic, k_found, mismatch, floor_hit = False, 1, math.inf, 0
     n_run = 0
     floor = np.r_[np.full(model.nx // 2, options.angle_scale * 1e-3),
                   np.full(model.nx // 2, options.rate_scale * 1e-3)]
@@ -1063,13 +1073,21 @@ def _run_in(model, p, w, sim, coords, x0, tol, max_periods, min_periods, max_per
                     mm = float(np.max(np.abs(hist[-1] - hist[-1 - k]) / scale))
                     if k == 1:
                         mismatch = mm
+                    if mm < tol and k > 1 and mismatch < NOISE_FACTOR * tol:
+                        # consecutive sections agree to within a few tol: a
+                        # k-cycle motion differs from one section to the next
+                        # by far more; this is the accuracy floor, not a
+                        # subharmonic (measured: a period-1 rattle at 1e-3 of
+                        # its load passed as period 2)
+                        floor_hit = k
+                        break
                     if mm < tol:
                         periodic, k_found, mismatch = True, k, mm
                         break
-            if periodic:
+            if periodic or floor_hit:
                 break
     run = sim.run(p, x, t, d, w, sections=analyse_periods * k_found * ncyc, record=True, log_outputs=True)
-    return run, periodic, k_found, n_run, mismatch, t
+    return run, periodic, k_found, n_run, mismatch, t, floor_hit
 
 
 def _result(model, p, w, sim, run, periodic, k_found, n_run, mismatch, tol, msg, method, J, mu, ncyc,

@@ -2,6 +2,7 @@
 already the fixed point, and a cold start whose first, loose map evaluation
 is followed by the exact ones before anything is declared converged."""
 import numpy as np
+import pytest
 
 from mgtool.loading import load_model
 from mgtool.model import ModelBuilder, constant_stiffness
@@ -109,3 +110,23 @@ def test_a_mode_that_barely_decays_is_not_reported_periodic():
     ok = steady_state(m, q)
     assert ok.periodic
     assert abs(ok.means["mesh_force"] / (q["T_l"] / q["r_b2"]) - 1) < 1e-6
+
+
+def test_an_accuracy_floor_is_not_taken_for_a_subharmonic():
+    """The rattle model at 1e-3 of its load is exactly linear in the load,
+    its motion period 1; its ranges are small against the absolute
+    tolerance, consecutive sections agree to ~3e-8 only, and sections two
+    apart happened to agree to 1e-8: that was reported as period 2. Now: not
+    periodic, the message naming the accuracy floor and what to tighten;
+    with a tighter atol the period-1 motion, at 1e-3 of the full load's forces."""
+    from mgtool.simulate import SolverOptions
+    m = load_model("gear_rattle_1dof")
+    light = steady_state(m, m.params(T_drag=2e-3))
+    assert not (light.periodic and light.k_periodic > 1), light.method_note
+    if not light.periodic:
+        assert "accuracy floor" in light.method_note, light.method_note
+    tight = steady_state(m, m.params(T_drag=2e-3), SolverOptions(atol=1e-13))
+    full = steady_state(m, m.params(T_drag=2.0))
+    assert tight.periodic and tight.k_periodic == 1
+    for key in ("min", "max", "mean"):
+        assert tight.summary()[key] == pytest.approx(1e-3 * full.summary()[key], rel=1e-6)
