@@ -1105,7 +1105,7 @@ def _result(model, p, w, sim, run, periodic, k_found, n_run, mismatch, tol, msg,
     if periodic and J is not None:
         why = _slow_mode(J)
         if why:
-            periodic, msg = False, f"{msg}; but {why}"
+            periodic, msg = False, f"not reported as periodic: {why} (the section test alone: {msg})"
     sol = Solution.from_run(sim, p, w, run, "periodic" if periodic else "not_periodic", msg, stats)
     return SteadyState(sol, periodic, period, n_run, k_found, mismatch, tol, w, t_tr, means,
                        method, msg, J, mu, ncyc)
@@ -1138,4 +1138,4 @@ def _slow_mode(J) -> str:
     return (f"a Floquet multiplier within {gap:.2g} of the unit circle (|mu| = {float(np.max(mu)):.15g}: "
             f"a mode that barely decays, e.g. a body of very large inertia): along it the steady state is "
             f"fixed only to ~{SLOW_MODE_ACCURACY / max(gap, 1e-300):.1g} of the orbit's ranges, so its mean "
-            f"torques (the mean mesh force) are not determined; not reported as periodic")
+            f"torques (the mean mesh force) are not determined")

@@ -188,3 +188,17 @@ def test_zero_load_is_a_touching_flank_not_a_missing_equilibrium(capsys):
     assert st["periodic"] is True, st
     assert abs(st["mesh_force"]["max"]) < 1e-9 and st["separation"] is True  # no load: free flight in the backlash
     assert main(["modal", "--set", "T_l=0"]) == 0
+
+
+def test_a_steady_state_not_reported_periodic_is_one_failure_line(tmp_path):
+    """simulate writes its results, then the failure is one line (exit 1):
+    it printed its own 'mgtool: failed:' into the stream that holds the
+    solver library's output, which came out as a 'note: the solver library
+    printed ...' around it."""
+    out = tmp_path / "s.json"
+    r = _mgtool("simulate", "--set", "J_l=1e10", "--json", str(out))
+    assert r.returncode == 1
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("mgtool: failed: not reported as periodic"), r.stderr
+    from mgtool.jsonio import loads_strict
+    assert loads_strict(out.read_text())["steady_state"]["periodic"] is False

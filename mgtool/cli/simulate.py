@@ -2,9 +2,8 @@
 statistics of every mesh and the reduced phase orbit."""
 from __future__ import annotations
 
-import sys
 
-from ..errors import ParameterError
+from ..errors import MgtoolError, ParameterError
 from .common import _hint_suffix, _setup, int_at_least, register
 
 #: mesh cycles of run-in at most (``--max-periods``; ~1 ms each for
@@ -47,9 +46,8 @@ def cmd_simulate(args):
         print(f"plot written to {args.plot}")
     if args.save_params:
         p.save(args.save_params)
-    if not ss.periodic:
-        print(f"mgtool: failed: {ss.solution.message}{_hint_suffix(ss.solution.message)}", file=sys.stderr)
-        return 1
+    if not ss.periodic:  # the results are written; the failure is the command's one line (exit 1)
+        raise MgtoolError(f"{ss.solution.message}{_hint_suffix(ss.solution.message)}")
     return 0
 
 
