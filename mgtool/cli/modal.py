@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 
-from ..errors import OperatingPointError, ParameterError
+from ..errors import MgtoolError, OperatingPointError, ParameterError
 from .common import int_at_least, positive_float, register
 
 #: largest constant mesh stiffness of ``modal --stiffness VALUE``, relative
@@ -264,7 +264,10 @@ def cmd_spectrum(args):
         what = f"J_l = {p['J_l']:.4g} kg m^2" if "J_l" in p.specs else "mesh force"
         plot_spectrum(sp, args.plot, f"{model.name}: {what}")
         print(f"plot written to {args.plot}")
-    return 0 if ss.periodic else 1
+    if not ss.periodic:  # the results are written; the failure is one line (exit 1)
+        raise MgtoolError(f"the steady state is not periodic, so these lines are not a periodic motion's: "
+                          f"{ss.solution.message}")
+    return 0
 
 
 def _check_spectrum_budget(model, cycles, lines_per_cycle, plot_points, options: str,
@@ -336,7 +339,10 @@ def _order_spectrum(args, model, p, opts):
     if args.plot:
         plot_order_spectra(spectra, args.plot, f"{model.name}: mesh forces over {args.train_periods} train period(s)")
         print(f"plot written to {args.plot}")
-    return 0 if ss.periodic else 1
+    if not ss.periodic:  # the results are written; the failure is one line (exit 1)
+        raise MgtoolError(f"the steady state is not periodic, so these lines are not a periodic motion's: "
+                          f"{ss.solution.message}")
+    return 0
 
 
 @register
