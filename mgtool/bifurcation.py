@@ -294,6 +294,14 @@ def check_continuation(base: ParameterSet, param: str, start: float, stop: float
         raise ParameterError(f"tol = {tol!r}: give a finite number > 0")
 
 
+def _raise_if_interrupted():
+    """A failure caught while a signal is pending is the signal's doing."""
+    from .errors import Interrupted, pending_interrupt
+    sig = pending_interrupt()
+    if sig is not None:
+        raise Interrupted("interrupted (Ctrl-C)" if sig == 2 else "terminated (SIGTERM)", sig)
+
+
 def continue_orbit(model, base: ParameterSet, param: str, start: float, stop: float, *, k: int = 1,
                    ds: float = 0.02, ds_min: float = 1e-5, ds_max: float = 0.1, max_steps: int = 200,
                    tol: float = 1e-9, y0=None, tangent_y=None, solver: PeriodicSolver | None = None,
@@ -370,43 +378,50 @@ def continue_orbit(model, base: ParameterSet, param: str, start: float, stop: fl
 
     pts = [point(v, data, 0.0)]
     bifs, s, msg = [], 0.0, ""
-    for step in range(max_steps):
-        if (v[-1] * s_q - stop) * direction >= 0 or (switching and step > 0 and (
-                v[-1] * s_q - stop) * np.sign(t[-1] * (stop - start)) > 0 and abs(v[-1] * s_q - start) > s_q):
-            msg = f"reached {param} = {stop:g}"
-            break
-        while True:
+    try:
+        for step in range(max_steps):
+            if (v[-1] * s_q - stop) * direction >= 0 or (switching and step > 0 and (
+                    v[-1] * s_q - stop) * np.sign(t[-1] * (stop - start)) > 0 and abs(v[-1] * s_q - start) > s_q):
+                msg = f"reached {param} = {stop:g}"
+                break
+            while True:
+                try:
+                    A_use = pr.G(v + ds * t, jac=True)[1] if (switching and step == 0) else A
+                    v_new, its = correct(v + ds * t, t, A_use)
+                except (MgtoolError, np.linalg.LinAlgError):
+                    _raise_if_interrupted()
+                    v_new, its = None, 0
+                if v_new is not None:
+                    break
+                ds *= 0.5
+                if ds < ds_min:
+                    msg = (f"corrector failed at {param} = {v[-1] * s_q:.6g} with ds < ds_min = {ds_min:g} "
+                           f"(grazing or a non-smooth turn of the branch?)")
+                    break
+            if v_new is None:
+                break
             try:
-                A_use = pr.G(v + ds * t, jac=True)[1] if (switching and step == 0) else A
-                v_new, its = correct(v + ds * t, t, A_use)
-            except (MgtoolError, np.linalg.LinAlgError):
-                v_new, its = None, 0
-            if v_new is not None:
+                g, A_new, data = pr.G(v_new, jac=True)
+            except MgtoolError as e:
+                _raise_if_interrupted()
+                msg = f"stopped at {param} = {v_new[-1] * s_q:.6g}: {e}"
                 break
-            ds *= 0.5
-            if ds < ds_min:
-                msg = (f"corrector failed at {param} = {v[-1] * s_q:.6g} with ds < ds_min = {ds_min:g} "
-                       f"(grazing or a non-smooth turn of the branch?)")
-                break
-        if v_new is None:
-            break
-        try:
-            g, A_new, data = pr.G(v_new, jac=True)
-        except MgtoolError as e:
-            msg = f"stopped at {param} = {v_new[-1] * s_q:.6g}: {e}"
-            break
-        t_new = _tangent(A_new, t)
-        s_new = s + float(np.linalg.norm(v_new - v))
-        pnew = point(v_new, data, s_new)
-        prev = pts[-1]
-        if pnew.n_unstable != prev.n_unstable or t_new[-1] * t[-1] < 0:
-            bifs.extend(_locate(pr, prev, pnew, v, t, A, v_new, correct, locate, t_new[-1] * t[-1] < 0))
-        pts.append(pnew)
-        v, t, A, s = v_new, t_new, A_new, s_new
-        if its <= 3:
-            ds = min(ds * 1.5, ds_max)
-    else:
-        msg = f"max_steps = {max_steps} reached at {param} = {v[-1] * s_q:.6g}"
+            t_new = _tangent(A_new, t)
+            s_new = s + float(np.linalg.norm(v_new - v))
+            pnew = point(v_new, data, s_new)
+            prev = pts[-1]
+            if pnew.n_unstable != prev.n_unstable or t_new[-1] * t[-1] < 0:
+                bifs.extend(_locate(pr, prev, pnew, v, t, A, v_new, correct, locate, t_new[-1] * t[-1] < 0))
+            pts.append(pnew)
+            v, t, A, s = v_new, t_new, A_new, s_new
+            if its <= 3:
+                ds = min(ds * 1.5, ds_max)
+        else:
+            msg = f"max_steps = {max_steps} reached at {param} = {v[-1] * s_q:.6g}"
+    except KeyboardInterrupt as e:  # Ctrl-C / SIGTERM: the orbits so far go with the exception
+        e.partial = Branch(param, k, tuple(pts), tuple(bifs),
+                           f"interrupted at {param} = {pts[-1].value:.6g} after {len(pts)} orbit(s)")
+        raise
     return Branch(param, k, tuple(pts), tuple(bifs), msg)
 
 

@@ -44,3 +44,15 @@ class Interrupted(KeyboardInterrupt):
         super().__init__(message)
         self.message = message
         self.signum = signum
+
+
+#: signals received while a command runs (the CLI's handler appends; a
+#: library loop that caught a failure asks :func:`pending_interrupt`)
+_PENDING: list[int] = []
+
+
+def pending_interrupt() -> int | None:
+    """The signal that is stopping the run, if one came: a signal inside a
+    CasADi call comes back as that call's failure, so a loop that catches
+    failures asks here before it carries on as if the solver had failed."""
+    return _PENDING[-1] if _PENDING else None

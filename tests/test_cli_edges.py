@@ -202,3 +202,25 @@ def test_a_steady_state_not_reported_periodic_is_one_failure_line(tmp_path):
     assert len(lines) == 1 and lines[0].startswith("mgtool: failed: not reported as periodic"), r.stderr
     from mgtool.jsonio import loads_strict
     assert loads_strict(out.read_text())["steady_state"]["periodic"] is False
+
+
+def test_an_interrupted_continuation_keeps_its_orbits(tmp_path):
+    """Ctrl-C during `mgtool continue`: the orbits computed so far are
+    written (they were lost: 'nothing was written'); a signal inside a
+    CasADi call, which comes back as a solver failure, is taken as the
+    signal, not as the end of the branch."""
+    import signal
+    import time
+    out = tmp_path / "branch.json"
+    p = subprocess.Popen([sys.executable, "-m", "mgtool", "continue", "--param", "J_l", "--range", "3e-4:3e-2",
+                          "--json", str(out), "--no-progress"], cwd=ROOT, stdout=subprocess.DEVNULL,
+                         stderr=subprocess.PIPE, text=True)
+    time.sleep(8.0)  # a few orbits (the first after ~1-2 s)
+    p.send_signal(signal.SIGINT)
+    err = p.communicate(timeout=60)[1]
+    assert p.returncode == 130, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "orbit(s) up to J_l" in lines[0] and str(out) in lines[0], err
+    from mgtool.jsonio import loads_strict
+    data = loads_strict(out.read_text())
+    assert data["points"] and data["message"].startswith("interrupted at J_l")

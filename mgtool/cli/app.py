@@ -58,6 +58,8 @@ class _Signals:
         return "interrupted (Ctrl-C)" if signum == signal.SIGINT else f"terminated ({signal.Signals(signum).name})"
 
     def handler(self, signum, frame):
+        from .. import errors
+        errors._PENDING.append(signum)
         if self.seen is None:
             self.seen = signum
             self.timer = threading.Timer(self.grace, self._force_exit, (signum,))
@@ -84,6 +86,8 @@ class _Signals:
         return self
 
     def restore(self):
+        from .. import errors
+        errors._PENDING.clear()
         if self.timer is not None:
             self.timer.cancel()
         for sig, h in self.old.items():

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 
-from ..errors import ParameterError
+from ..errors import Interrupted, ParameterError
 from .common import _common, _setup, int_at_least, parse_pair, positive_float, register
 
 #: largest --ds (the library's ds_max of continue_orbit: steps grow to it)
@@ -35,25 +35,23 @@ def cmd_continue(args):
         raise ParameterError(f"--max-steps {args.max_steps} is outside the allowed range 1..{MAX_STEPS} "
                              f"(each step shoots the orbit a few times, 1-3 s)")
     check_continuation(p, args.param, lo, hi, k=args.k, ds=args.ds, ds_max=DS_MAX, max_steps=args.max_steps)
-    with activity(f"continue: {args.param} from {lo:g} to {hi:g}", enabled=not args.no_progress):
-        br = continue_orbit(model, p, args.param, lo, hi, k=args.k, ds=args.ds, max_steps=args.max_steps,
-                            solver=PeriodicSolver(model, opts))
+    try:
+        with activity(f"continue: {args.param} from {lo:g} to {hi:g}", enabled=not args.no_progress):
+            br = continue_orbit(model, p, args.param, lo, hi, k=args.k, ds=args.ds, max_steps=args.max_steps,
+                                solver=PeriodicSolver(model, opts))
+    except Interrupted as e:  # what was computed is written before the run ends
+        br = getattr(e, "partial", None)
+        if br is None or not args.json:
+            raise
+        _write_branch(args, model, p, unit, br)
+        raise Interrupted(f"{e.message}; the {len(br.points)} orbit(s) up to {args.param} = "
+                          f"{br.points[-1].value:.6g} {unit} are in {args.json}", e.signum) from None
     print(f"{len(br.points)} orbits from {args.param} = {br.points[0].value:.6g} to "
           f"{br.points[-1].value:.6g} {unit}; {br.message}")
     for b in br.bifurcations:
         print(f"  {b.kind} at {args.param} = {b.value:.9g} {unit} (multiplier {b.multiplier:.6g})")
     if args.json:
-        from .. import __version__
-        write_json({"mgtool_version": __version__, "model": model.name, "params": dict(p),
-                    "param_units": {k: p.specs[k].unit for k in p}, "param": args.param, "unit": unit, "k": br.k,
-                    "units": {"value": unit, "period": "s", "max_modulus": "1", "n_unstable": "count",
-                              "bifurcations.value": unit, "bifurcations.multiplier": "1, [real, imaginary]"},
-                    "points": [{"value": q.value, "period": q.period, "max_modulus": q.max_modulus,
-                                "n_unstable": q.n_unstable} for q in br.points],
-                    "bifurcations": [{"kind": b.kind, "value": b.value,
-                                      "multiplier": [b.multiplier.real, b.multiplier.imag]}
-                                     for b in br.bifurcations],
-                    "message": br.message}, args.json)
+        _write_branch(args, model, p, unit, br)
     if args.plot:
         import matplotlib
         matplotlib.use("Agg")
@@ -68,6 +66,23 @@ def cmd_continue(args):
         fig.tight_layout(); fig.savefig(args.plot, dpi=110); plt.close(fig)
         print(f"plot written to {args.plot}")
     return 0 if math.isfinite(br.points[-1].value) else 1
+
+
+def _write_branch(args, model, p, unit, br):
+    """The branch as strict JSON to ``--json`` (a whole one, or the part an
+    interruption left, its message saying so)."""
+    from .. import __version__
+    from ..report import write_json
+    write_json({"mgtool_version": __version__, "model": model.name, "params": dict(p),
+                "param_units": {k: p.specs[k].unit for k in p}, "param": args.param, "unit": unit, "k": br.k,
+                "units": {"value": unit, "period": "s", "max_modulus": "1", "n_unstable": "count",
+                          "bifurcations.value": unit, "bifurcations.multiplier": "1, [real, imaginary]"},
+                "points": [{"value": q.value, "period": q.period, "max_modulus": q.max_modulus,
+                            "n_unstable": q.n_unstable} for q in br.points],
+                "bifurcations": [{"kind": b.kind, "value": b.value,
+                                  "multiplier": [b.multiplier.real, b.multiplier.imag]}
+                                 for b in br.bifurcations],
+                "message": br.message}, args.json)
 
 
 @register
