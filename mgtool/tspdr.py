@@ -205,55 +205,67 @@ def critical_values(model_spec: str = "paper_4dof", base: dict | None = None, pa
     workers = workers or min(2, os.cpu_count() or 1)
     init = (model_spec, tuple(build_options.items()), options, config, tol, mesh)
     bt = tuple(base.items())
-    with ProcessPoolExecutor(workers, initializer=_worker_init, initargs=init) as ex:
-        total = len(grid) + len(names) + (sum(n in config.eta_R_for for n in names) if eta_R else 0)
-        scan = []
-        for e in ex.map(_eval_task, [(bt, param, float(q)) for q in grid]):
-            scan.append(e)
-            if progress is not None:
-                progress(len(scan), total)
-        failed = [e for e in scan if e.error]
-        if len(failed) == len(scan):
-            raise SearchError(f"the model cannot run anywhere in {param} = {lo:g}:{hi:g} "
-                              f"({failed[0].error})")
-        # the searches that bisect a jump (the velocity-maximum points B, D)
-        # take longest: start them first so the processes stay balanced
-        order = sorted(names, key=lambda n: config.points[n][1] not in ("max", "min"))
-        tasks = [(bt, param, n, lo, hi, scan, xtol, False, max_evaluations) for n in order]
-        if eta_R:
-            tasks += [(bt, param, n, lo, hi, scan, xtol, True, max_evaluations)
-                      for n in names if n in config.eta_R_for]
-        results = []
-        for r in ex.map(_search_task, tasks):
-            results.append(r)
-            if progress is not None:
-                progress(len(scan) + len(results), total)
+    settings = {"lo": lo, "hi": hi, "scan_points": scan_points, "xtol": xtol,
+                "steady_tol": tol, "rtol": options.rtol, "atol": options.atol,
+                "reading": {k: list(v) for k, v in config.points.items()},
+                "fit_skip_ramps": config.fit_skip_ramps, "energy": config.energy,
+                "build_options": build_options, "mesh": model.meshes[mesh_index(model, mesh)].name}
+    scan, tasks, results, probed = [], [], [], []
+
+    def analysis():
+        """The analysis of what is done: the scan, the searches finished, the
+        probes evaluated (the whole one at the end; a part on interruption)."""
         values, allev = {}, {e.q: e for e in scan}
         for task, (res, evs) in zip(tasks, results):
-            key = task[2] + ("_R" if task[7] else "")
-            values[key] = res
+            values[task[2] + ("_R" if task[7] else "")] = res
             for e in evs:
                 allev[e.q] = e
-        # the independent check: intersection counts at 0.98x and 1.02x
-        probes = sorted({f * v.value for v in values.values() if not math.isnan(v.value)
-                         for f in (0.98, 1.02) if lo <= f * v.value <= hi})
-        def nearest(q):
-            e = min(allev.values(), key=lambda e: abs(e.q - q))
-            return e.section
-        for e in ex.map(_eval_task, [(bt, param, q, nearest(q)) for q in probes]):
+        for e in probed:
             allev[e.q] = e
-    evs = tuple(sorted(allev.values(), key=lambda e: e.q))
-    regimes, consistency = _regimes(values, evs)
-    consistency = dict(consistency)
-    consistency["count_changes"] = count_changes(evs)
-    return CriticalAnalysis(param, spec.unit, values, evs, regimes, consistency,
-                            time.perf_counter() - t0,
-                            {"lo": lo, "hi": hi, "scan_points": scan_points, "xtol": xtol,
-                             "steady_tol": tol, "rtol": options.rtol, "atol": options.atol,
-                             "reading": {k: list(v) for k, v in config.points.items()},
-                             "fit_skip_ramps": config.fit_skip_ramps, "energy": config.energy,
-                             "build_options": build_options, "mesh": model.meshes[mesh_index(model, mesh)].name},
-                            model.name)
+        evs = tuple(sorted(allev.values(), key=lambda e: e.q))
+        regimes, consistency = _regimes(values, evs) if evs else ((), {})
+        consistency = dict(consistency)
+        consistency["count_changes"] = count_changes(evs)
+        return CriticalAnalysis(param, spec.unit, values, evs, regimes, consistency, time.perf_counter() - t0,
+                                settings, model.name)
+
+    with ProcessPoolExecutor(workers, initializer=_worker_init, initargs=init) as ex:
+        try:
+            total = len(grid) + len(names) + (sum(n in config.eta_R_for for n in names) if eta_R else 0)
+            for e in ex.map(_eval_task, [(bt, param, float(q)) for q in grid]):
+                scan.append(e)
+                if progress is not None:
+                    progress(len(scan), total)
+            failed = [e for e in scan if e.error]
+            if len(failed) == len(scan):
+                raise SearchError(f"the model cannot run anywhere in {param} = {lo:g}:{hi:g} "
+                                  f"({failed[0].error})")
+            # the searches that bisect a jump (the velocity-maximum points B, D)
+            # take longest: start them first so the processes stay balanced
+            order = sorted(names, key=lambda n: config.points[n][1] not in ("max", "min"))
+            tasks += [(bt, param, n, lo, hi, scan, xtol, False, max_evaluations) for n in order]
+            if eta_R:
+                tasks += [(bt, param, n, lo, hi, scan, xtol, True, max_evaluations)
+                          for n in names if n in config.eta_R_for]
+            for r in ex.map(_search_task, tasks):
+                results.append(r)
+                if progress is not None:
+                    progress(len(scan) + len(results), total)
+            found = analysis()
+            # the independent check: intersection counts at 0.98x and 1.02x
+            probes = sorted({f * v.value for v in found.values.values() if not math.isnan(v.value)
+                             for f in (0.98, 1.02) if lo <= f * v.value <= hi})
+
+            def nearest(q):
+                e = min(found.evaluations, key=lambda e: abs(e.q - q))
+                return e.section
+            probed.extend(ex.map(_eval_task, [(bt, param, q, nearest(q)) for q in probes]))
+        except KeyboardInterrupt as e:  # Ctrl-C / SIGTERM: what is done goes with the exception
+            from .sweep.executor import _stop_pool
+            _stop_pool(ex)
+            e.partial = analysis()
+            raise
+    return analysis()
 
 
 def count_changes(evs):

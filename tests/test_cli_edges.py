@@ -224,3 +224,21 @@ def test_an_interrupted_continuation_keeps_its_orbits(tmp_path):
     from mgtool.jsonio import loads_strict
     data = loads_strict(out.read_text())
     assert data["points"] and data["message"].startswith("interrupted at J_l")
+
+
+def test_an_interrupted_critical_search_keeps_its_evaluations(tmp_path):
+    """Ctrl-C during `mgtool critical`: the evaluations done and the
+    searches finished are written, marked interrupted (they were lost)."""
+    import signal
+    import time
+    out = tmp_path / "critical.json"
+    p = subprocess.Popen([sys.executable, "-m", "mgtool", "critical", "--scan", "400", "--json", str(out),
+                          "--no-progress"], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    time.sleep(4.0)  # inside the scan of 400 seeds (~7 s on two cores after ~1 s of start-up)
+    p.send_signal(signal.SIGINT)
+    err = p.communicate(timeout=60)[1]
+    assert p.returncode == 130, err
+    assert err.strip().splitlines()[-1].startswith("mgtool: interrupted (Ctrl-C); the evaluations so far"), err
+    from mgtool.jsonio import loads_strict
+    data = loads_strict(out.read_text())
+    assert data["interrupted"].startswith("interrupted (Ctrl-C)") and data["evaluations"]

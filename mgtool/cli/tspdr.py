@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import math
 
-from ..errors import MgtoolError, ParameterError
+from ..errors import Interrupted, MgtoolError, ParameterError
 from .common import _common, _setup, int_at_least, parse_pair, positive_float, register
 from .common import unit_interval as _unit_interval
 
@@ -221,6 +221,17 @@ def cmd_critical(args):
                                   scan_points=args.scan, xtol=args.xtol, options=opts, config=config,
                                   build_options=build or None, workers=args.workers, mesh=args.mesh,
                                   max_evaluations=args.max_evaluations, progress=callback(b))
+    except Interrupted as e:  # what was computed is written before the run ends
+        part = getattr(e, "partial", None)
+        if part is None or not args.json:
+            raise
+        doc = critical_document(part, model.name)
+        done = ", ".join(part.values) or "none"
+        doc["interrupted"] = (f"{e.message}: the {len(part.evaluations)} evaluations so far and the searches "
+                              f"finished ({done}) only")
+        write_json(doc, args.json)
+        raise Interrupted(f"{e.message}; the evaluations so far and the searches finished ({done}) are in "
+                          f"{args.json}", e.signum) from None
     except BrokenProcessPool:
         raise MgtoolError("a worker process of the search ended abruptly (killed, out of memory, or a crash "
                           "in native code); nothing was written: rerun with --workers 1 to see the worker's "
