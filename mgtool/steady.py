@@ -870,9 +870,11 @@ def steady_state(model, p: ParameterSet, options: SolverOptions = SolverOptions(
         # 1000 rad/s warm from 800: the run-in then landed on another motion)
         tries = [(x0, jacobian, start is not None)]
         if start is not None:
-            tries.append((static_equilibrium(model, p, w), None, False))
+            tries.append((None, None, False))  # the static equilibrium, solved only if needed
         notes = []
         for x_try, J_try, warm in tries:
+            if x_try is None:
+                x_try = static_equilibrium(model, p, w)
             x0 = x_try  # the run-in's start if this try fails (its Newton's iterate where usable)
             y0 = coords.to_section(x_try, w)
             J0 = J_try if J_try is not None and np.shape(J_try) == (len(y0), len(y0)) else \
