@@ -205,7 +205,7 @@ def test_a_steady_state_not_reported_periodic_is_one_failure_line(tmp_path):
 
 
 def test_an_interrupted_continuation_keeps_its_orbits(tmp_path):
-    """Ctrl-C during `mgtool continue`: the orbits computed so far are
+    """Ctrl-C or SIGTERM during `mgtool continue`: the orbits computed so far are
     written (they were lost: 'nothing was written'); a signal inside a
     CasADi call, which comes back as a solver failure, is taken as the
     signal, not as the end of the branch."""
@@ -216,9 +216,11 @@ def test_an_interrupted_continuation_keeps_its_orbits(tmp_path):
                           "--json", str(out), "--no-progress"], cwd=ROOT, stdout=subprocess.DEVNULL,
                          stderr=subprocess.PIPE, text=True)
     time.sleep(8.0)  # a few orbits (the first after ~1-2 s)
-    p.send_signal(signal.SIGINT)
+    # SIGTERM (as Ctrl-C's path): a background job of a non-interactive shell ignores SIGINT, and so
+    # does everything it starts, mgtool included (by design: docs/cli.md, "Signals")
+    p.send_signal(signal.SIGTERM)
     err = p.communicate(timeout=60)[1]
-    assert p.returncode == 130, err
+    assert p.returncode == 143, err
     lines = err.strip().splitlines()
     assert len(lines) == 1 and "orbit(s) up to J_l" in lines[0] and str(out) in lines[0], err
     from mgtool.jsonio import loads_strict
@@ -235,10 +237,10 @@ def test_an_interrupted_critical_search_keeps_its_evaluations(tmp_path):
     p = subprocess.Popen([sys.executable, "-m", "mgtool", "critical", "--scan", "400", "--json", str(out),
                           "--no-progress"], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     time.sleep(4.0)  # inside the scan of 400 seeds (~7 s on two cores after ~1 s of start-up)
-    p.send_signal(signal.SIGINT)
+    p.send_signal(signal.SIGTERM)  # not SIGINT: see the test above
     err = p.communicate(timeout=60)[1]
-    assert p.returncode == 130, err
-    assert err.strip().splitlines()[-1].startswith("mgtool: interrupted (Ctrl-C); the evaluations so far"), err
+    assert p.returncode == 143, err
+    assert err.strip().splitlines()[-1].startswith("mgtool: terminated (SIGTERM); the evaluations so far"), err
     from mgtool.jsonio import loads_strict
     data = loads_strict(out.read_text())
-    assert data["interrupted"].startswith("interrupted (Ctrl-C)") and data["evaluations"]
+    assert data["interrupted"].startswith("terminated (SIGTERM)") and data["evaluations"]
