@@ -296,10 +296,10 @@ def check_continuation(base: ParameterSet, param: str, start: float, stop: float
 
 def _raise_if_interrupted():
     """A failure caught while a signal is pending is the signal's doing."""
-    from .errors import Interrupted, pending_interrupt
+    from .errors import Interrupted, describe_signal, pending_interrupt
     sig = pending_interrupt()
     if sig is not None:
-        raise Interrupted("interrupted (Ctrl-C)" if sig == 2 else "terminated (SIGTERM)", sig)
+        raise Interrupted(describe_signal(sig), sig)
 
 
 def continue_orbit(model, base: ParameterSet, param: str, start: float, stop: float, *, k: int = 1,

@@ -56,3 +56,9 @@ def pending_interrupt() -> int | None:
     CasADi call comes back as that call's failure, so a loop that catches
     failures asks here before it carries on as if the solver had failed."""
     return _PENDING[-1] if _PENDING else None
+
+
+def describe_signal(signum: int) -> str:
+    """``interrupted (Ctrl-C)`` or ``terminated (SIGTERM)``: how a signal is named in messages."""
+    import signal
+    return "interrupted (Ctrl-C)" if signum == signal.SIGINT else f"terminated ({signal.Signals(signum).name})"

@@ -1105,7 +1105,7 @@ def _result(model, p, w, sim, run, periodic, k_found, n_run, mismatch, tol, msg,
              "map_steps": smap.steps, "wall_time": _time.perf_counter() - wall,
              "periods_run_in": n_run, "sections_analysed": nsec, "method": method}
     if periodic and J is not None:
-        why = _slow_mode(J)
+        why = _slow_mode(np.linalg.eigvals(J) if mu is None else mu)
         if why:
             periodic, msg = False, f"not reported as periodic: {why} (the section test alone: {msg})"
     sol = Solution.from_run(sim, p, w, run, "periodic" if periodic else "not_periodic", msg, stats)
@@ -1122,16 +1122,16 @@ def _result(model, p, w, sim, run, periodic, k_found, n_run, mismatch, tol, msg,
 SLOW_MODE_ACCURACY, SLOW_MODE_UNCERTAINTY = 1e-14, 1e-5
 
 
-def _slow_mode(J) -> str:
+def _slow_mode(mu) -> str:
     """Why a section-periodic result is not defensible, or ``""``: a Floquet
-    multiplier (of the Newton Jacobian ``J``) within
+    multiplier ``mu`` (of the Newton Jacobian) within
     ``SLOW_MODE_ACCURACY / SLOW_MODE_UNCERTAINTY`` of the unit circle.  A
     mode that decays by ``1 - |mu|`` per section barely changes the section
     state, so the fixed point along it is fixed only to about
     ``SLOW_MODE_ACCURACY / (1 - |mu|)`` of the orbit's ranges whatever the
     tolerance: a body of very large inertia, whose mean torque balance (the
     mean mesh force) the steady state then does not determine."""
-    mu = np.abs(np.linalg.eigvals(np.asarray(J, float))) if np.size(J) else np.zeros(0)
+    mu = np.abs(np.asarray(mu))
     if not mu.size:
         return ""
     gap = abs(1.0 - float(np.max(mu)))

@@ -261,8 +261,8 @@ def critical_values(model_spec: str = "paper_4dof", base: dict | None = None, pa
                 return e.section
             probed.extend(ex.map(_eval_task, [(bt, param, q, nearest(q)) for q in probes]))
         except KeyboardInterrupt as e:  # Ctrl-C / SIGTERM: what is done goes with the exception
-            from .sweep.executor import _stop_pool
-            _stop_pool(ex)
+            from .sweep.executor import stop_pool
+            stop_pool(ex)
             e.partial = analysis()
             raise
     return analysis()

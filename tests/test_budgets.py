@@ -14,15 +14,11 @@ import time
 import numpy as np
 import pytest
 
+from cli_helpers import one_line_error as _one_line_error
+
 from mgtool.cli import main
 from mgtool.errors import ParameterError
 
-def _one_line_error(capsys, needles):
-    err = capsys.readouterr().err
-    assert err.startswith("mgtool: error: ") and err.count("\n") == 1, err
-    for n in needles:
-        assert n in err, (n, err)
-    return err
 
 
 # ------------------------------------------------------------------ budgets and refusals, before any work

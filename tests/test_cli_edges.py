@@ -12,6 +12,8 @@ from pathlib import Path
 
 import pytest
 
+from cli_helpers import one_line_error as _one_line_error, run_mgtool as _mgtool
+
 from mgtool.cli import main
 from mgtool.cli.common import _check_outputs
 from mgtool.errors import ParameterError
@@ -23,11 +25,6 @@ from mgtool.steady import steady_state
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _one_line_error(capsys, needles):
-    err = capsys.readouterr().err
-    assert err.startswith("mgtool: error: ") and err.count("\n") == 1, err
-    for n in needles:
-        assert n in err, (n, err)
 
 
 @pytest.mark.parametrize("kw,needles", [
@@ -97,9 +94,6 @@ def test_steady_state_tolerance_range():
             steady_state(m, m.default_params(), tol=tol)
 
 
-def _mgtool(*args, **kw):
-    return subprocess.run([sys.executable, "-m", "mgtool", *args], capture_output=True, text=True,
-                          timeout=180, cwd=ROOT, **kw)
 
 
 @pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full")

@@ -18,6 +18,8 @@ from pathlib import Path
 
 import pytest
 
+from cli_helpers import one_line_error as _one_line_error, run_mgtool as _mgtool
+
 from mgtool.cli import CLI_HINTS, build_parser, main
 from mgtool.jsonio import dumps, loads_strict, strict
 from mgtool.progress import bar, set_progress
@@ -26,11 +28,6 @@ from mgtool.search import find_zero
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _one_line_error(capsys, needles):
-    err = capsys.readouterr().err
-    assert err.startswith("mgtool: error: ") and err.count("\n") == 1, err
-    for n in needles:
-        assert n in err, (n, err)
 
 
 # ------------------------------------------------------------------ options
@@ -112,9 +109,6 @@ def test_output_path_checked_before_the_run(capsys, tmp_path, where, option):
 
 
 # ------------------------------------------------------------------ solver failure, signals
-def _mgtool(*args, **kw):
-    return subprocess.run([sys.executable, "-m", "mgtool", *args], capture_output=True, text=True,
-                          timeout=180, cwd=ROOT, **kw)
 
 
 def test_solver_failure_says_time_mode_state_and_a_real_hint():

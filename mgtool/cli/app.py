@@ -22,7 +22,7 @@ import tempfile
 import threading
 import warnings
 
-from ..errors import Interrupted, MgtoolError, SolverError
+from ..errors import Interrupted, MgtoolError, SolverError, describe_signal
 from . import simulate  # noqa: F401  (each command module registers its sub-commands)
 from . import modal  # noqa: F401
 from . import tspdr  # noqa: F401
@@ -55,7 +55,7 @@ class _Signals:
 
     @staticmethod
     def describe(signum):
-        return "interrupted (Ctrl-C)" if signum == signal.SIGINT else f"terminated ({signal.Signals(signum).name})"
+        return describe_signal(signum)
 
     def handler(self, signum, frame):
         from .. import errors

@@ -194,7 +194,6 @@ def _searched(key: str, config) -> tuple[str, str]:
 def cmd_critical(args):
     from concurrent.futures.process import BrokenProcessPool
 
-    from ..margins import MarginAnalysis, load_for_reading, reading
     from ..progress import bar, callback
     from ..report import write_json
     from ..search import check_search_parameter, explain
@@ -212,9 +211,6 @@ def cmd_critical(args):
         raise ParameterError(f"--scan {args.scan}: at most {MAX_SCAN} seed values (each is a steady state, "
                              f"0.3-0.6 s of one core; {args.scan} would take ~{0.5 * args.scan / 60:.0f} min "
                              f"before the searches): the searches refine between seeds, a few dozen suffice")
-    # what every worker will build: fails here, in one line, before any process starts
-    analysed = load_for_reading(args.model, reading(args.reading), args.marker) if build else model
-    MarginAnalysis(analysed, opts, config, mesh=args.mesh)
     try:
         with bar("critical: scan and searches", unit="task", enabled=not args.no_progress) as b:
             res = critical_values(args.model, base, args.param, lo, hi, names=names,

@@ -253,7 +253,7 @@ def _run_locked(study, out, meta, lock, executor, workers, progress, checkpoint,
                         for rec in f.result():
                             finish(rec, written=True)
                 except BaseException:
-                    _stop_pool(ex)
+                    stop_pool(ex)
                     raise
                 ex.shutdown(wait=True)
     except KeyboardInterrupt as e:
@@ -287,7 +287,7 @@ def _prefetch_dataset_imports():
         pass
 
 
-def _stop_pool(ex):
+def stop_pool(ex):
     """Cancel what has not started and end the worker processes now."""
     procs = list(getattr(ex, "_processes", {}).values())  # no public handle on the processes
     ex.shutdown(wait=False, cancel_futures=True)
