@@ -1,5 +1,5 @@
 """Command line: ``mgtool simulate | margins | critical | modal | spectrum |
-sweep | periodic | continue``.
+sweep | periodic | continue | report``.
 
 Exit codes: 0 success, 2 bad input (parameter, range, model, option),
 1 a computation that failed (the message says where and what to try).
@@ -35,7 +35,7 @@ from .common import _EXTRA_COMMANDS, BAD_INPUT, EXIT_INTERRUPTED, Parser, _check
 
 def build_parser():
     """The argument parser of ``mgtool`` with every registered sub-command."""
-    ap = Parser(prog="mgtool", description=__doc__.splitlines()[0])
+    ap = Parser(prog="mgtool", description=" ".join(__doc__.split("\n\n")[0].split()))
     sub = ap.add_subparsers(dest="command", required=True)
     for add in _EXTRA_COMMANDS:
         add(sub, _common)

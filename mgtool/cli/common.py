@@ -104,9 +104,10 @@ def _common(sp):
     sp.add_argument("--model", default="paper_4dof",
                     help="model name in mgtool.models or path to a .py file (default paper_4dof)")
     sp.add_argument("--params", metavar="FILE.toml", action=_Once,
-                    help="parameter file ([params] table, SI units)")
+                    help="parameter file: NAME = value lines, in a [params] table or at the top level "
+                         "(SI, or a quantity with a unit such as \"3 kg cm^2\")")
     sp.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                    help="override a parameter (SI units); repeatable")
+                    help="override a parameter (SI, or a quantity with a unit: \"J_l=3 kg cm^2\"); repeatable")
     sp.add_argument("--json", metavar="PATH",
                     help="write results as strict JSON ('-': to stdout, human lines then go to stderr)")
     sp.add_argument("--rtol", type=positive_float, default=1e-10, help="integrator relative tolerance")

@@ -91,7 +91,9 @@ def add(sub, common):
     _common(sp)
     sp.add_argument("--param", required=True, help="continuation parameter (one that varies continuously)")
     sp.add_argument("--range", required=True, help="START:STOP of the parameter (SI)")
-    sp.add_argument("--k", type=int_at_least(1), default=1, help="period in mesh cycles (default 1, at most 64)")
+    sp.add_argument("--k", type=int_at_least(1), default=1,
+                    help="period in mesh cycles, for a train of several meshes in train periods "
+                         "(default 1, at most 64)")
     sp.add_argument("--ds", type=positive_float, default=0.02,
                     help="initial arclength step in units of the range |STOP - START| (default 0.02, "
                          "allowed (0, 0.1])")

@@ -12,7 +12,7 @@ from __future__ import annotations
 from .common import _common, _setup, int_at_least, positive_float, register  # noqa: F401  (_common: the shared options)
 
 PERIODIC_UNITS = {
-    "period": "s (time between sections, k mesh cycles)",
+    "period": "s (time between sections: k mesh cycles; for a train of several meshes k train periods)",
     "w_ref": "rad/s",
     "section.twist_*": "rad (relative to the driving body of the first mesh, which is at angle 0)",
     "section.omega_*": "rad/s (absolute speed)",
@@ -36,6 +36,19 @@ def periodic_document(orb) -> dict:
     return data
 
 
+def period_cycles(model, orb) -> str:
+    """The period of ``orb`` in mesh cycles of the first mesh, for the
+    human line: ``k`` counts sections, and a train's section is its train
+    period (several cycles of the first mesh)."""
+    from ..steady import train_section_cycles
+    per_section = train_section_cycles(model, orb.params, orb.w_ref)
+    cycles = orb.k * per_section
+    text = f"{orb.k / orb.period:.6f} mesh cycles per s" if per_section == 1 else (
+        f"{orb.k} train period(s) of {per_section} cycles of {model.meshes[0].name}; "
+        f"{cycles / orb.period:.6f} {model.meshes[0].name} cycles per s")
+    return text
+
+
 def cmd_periodic(args):
     from ..periodic import PeriodicSolver
     from ..report import write_json
@@ -52,6 +65,8 @@ def cmd_periodic(args):
         raise ParameterError(f"--k {args.k} is outside the allowed range 1..{MAX_K}: the monodromy of k mesh "
                              f"cycles costs k times one (~0.3 s each for paper_4dof) at every Newton step; "
                              f"{args.k} would take minutes and its multipliers underflow")
+    from ..steady import check_tolerance
+    check_tolerance("--tol", args.tol)  # named as the option, before any work
     model, p, opts = _setup(args)
     from ..progress import activity
     ps = PeriodicSolver(model, opts)
@@ -60,8 +75,7 @@ def cmd_periodic(args):
                        max_iter=args.max_iter)
     fl = orb.floquet
     print(f"model {model.name}: period-{orb.k} orbit, T = {orb.period:.12g} s "
-          f"({orb.k / orb.period:.6f} mesh cycles per s), {orb.iterations} Newton step(s), "
-          f"residual {orb.residual:.2e}")
+          f"({period_cycles(model, orb)}), {orb.iterations} Newton step(s), residual {orb.residual:.2e}")
     for nm, v in zip(orb.coordinate_names, orb.y):
         print(f"  {nm:>16s} = {v: .12e} {'rad' if nm.startswith('twist') else 'rad/s'}")
     print("Floquet multipliers (nontrivial): " +
@@ -82,10 +96,12 @@ def cmd_periodic(args):
 def add(sub, common):
     sp = sub.add_parser("periodic", help="periodic orbit by shooting, Floquet multipliers, stability")
     common(sp)
-    sp.add_argument("--k", type=int_at_least(1), default=1, help="period in mesh cycles (default 1, at most 64)")
+    sp.add_argument("--k", type=int_at_least(1), default=1,
+                    help="period in mesh cycles, for a train of several meshes in train periods "
+                         "(default 1, at most 64)")
     sp.add_argument("--transient", type=int_at_least(0), default=10,
                     help="mesh cycles from the static equilibrium before Newton (default 10, at most 1,000,000)")
     sp.add_argument("--tol", type=positive_float, default=1e-10,
-                    help="scaled section residual (default 1e-10)")
+                    help="scaled section residual (default 1e-10, at most 1e-2)")
     sp.add_argument("--max-iter", type=int_at_least(1), default=12, help="Newton steps (default 12, at most 100)")
     sp.set_defaults(func=cmd_periodic)

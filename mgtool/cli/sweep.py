@@ -136,7 +136,7 @@ def add(sub, common):
     sp.add_argument("--workers", type=int_at_least(1), default=None, help="local worker processes (default min(2, cpus))")
     sp.add_argument("--checkpoint", type=nonnegative_float, default=60.0,
                     help="rewrite the dataset every this many seconds while running (default 60; 0: at the end)")
-    sp.add_argument("--steady-tol", type=positive_float, default=1e-7, help="periodicity tolerance of the steady state")
+    sp.add_argument("--steady-tol", type=positive_float, default=1e-7, help="periodicity tolerance of the steady state (default 1e-7, at most 1e-2)")
     sp.add_argument("--plot", metavar="PATH.png", help="regime map (2 axes) or --plot-var over 1 axis")
-    sp.add_argument("--plot-var", default="mesh_force_max", help="quantity plotted over one axis")
+    sp.add_argument("--plot-var", default="mesh_force_max", help="quantity plotted over one axis (default mesh_force_max)")
     sp.set_defaults(func=cmd_sweep)

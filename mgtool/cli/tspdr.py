@@ -276,8 +276,8 @@ def add(sub, common):
     _reading_args(sp)
     sp.add_argument("--param", default="J_l",
                     help="search parameter, one that varies continuously (default J_l, kg m^2)")
-    sp.add_argument("--range", default="5e-5:3e-2", help="LO:HI of the search parameter (SI)")
-    sp.add_argument("--margins", default="A,B,C,D", help="comma-separated margins to search, each once")
+    sp.add_argument("--range", default="5e-5:3e-2", help="LO:HI of the search parameter (SI; default 5e-5:3e-2)")
+    sp.add_argument("--margins", default="A,B,C,D", help="comma-separated margins to search, each once (default A,B,C,D)")
     sp.add_argument("--scan", type=int_at_least(2), default=12,
                     help=f"seed values on the range (default 12, at most {MAX_SCAN}: each is a steady state)")
     sp.add_argument("--xtol", type=positive_float, default=1e-4,
