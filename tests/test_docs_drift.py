@@ -132,3 +132,33 @@ def test_periodic_line_counts_mesh_cycles_of_a_train():
     w1 = operating_speed(one, p1)
     orb1 = SimpleNamespace(k=1, period=1 / 620.3, params=p1, w_ref=w1)
     assert period_cycles(one, orb1) == "620.300000 mesh cycles per s"
+
+
+def test_python_md_names_exist():
+    # every class (and Class.member) and every "made by" function docs/python.md names
+    import builtins
+    import dataclasses
+    import importlib
+    text = (ROOT / "docs" / "python.md").read_text()
+    modules = [importlib.import_module(n) for n in ("mgtool", "mgtool.simulate", "mgtool.steady", "mgtool.margins",
+                                                    "mgtool.tspdr", "mgtool.periodic", "mgtool.modal",
+                                                    "mgtool.spectrum")]
+
+    def resolves(name):
+        head, *rest = name.split(".")
+        for m in modules:
+            obj = getattr(m, head, None)
+            if obj is None:
+                continue
+            for r in rest:
+                fields = {f.name for f in dataclasses.fields(obj)} if dataclasses.is_dataclass(obj) else set()
+                obj = getattr(obj, r, None) if r not in fields else r
+            if obj is not None:
+                return True
+        return False
+
+    names = {n for n in re.findall(r"`([A-Z]\w*(?:\.\w+)?)(?:\(\))?`", text) if not hasattr(builtins, n)}
+    table = text.split("| result | made by | shows |")[1].split("\n\n")[0]
+    made_by = {n for row in table.splitlines()[2:] for n in re.findall(r"`(\w+(?:\.\w+)?)`", row.split("|")[2])}
+    assert len(names) > 15 and {"simulate", "steady_state", "critical_values"} <= made_by
+    assert [n for n in sorted(names | made_by) if not resolves(n)] == []
