@@ -297,67 +297,64 @@ class SectionMap:
         """Jacobian of the map from the linearised flow along the last
         evaluated orbit.
 
-        Each sample interval contributes ``expm(A dt)`` with ``A`` the exact
-        Jacobian at its middle (the mean of its end states); an interval
-        where the mode changes (tooth, stiffness phase or contact of one
-        mesh, from the state) is cut at the crossing of that change's guard
-        (interpolated between the samples), and the saltation matrix
-        ``I + (f+ - f-) n^T / (dg/dt)`` of the guard ``g`` enters there (the
-        damper force jumps at a contact change; a stiffness step jumps too;
-        a continuous change gives the identity).  So tooth separation enters
-        with the durations and jumps it has on that orbit."""
+        The orbit's sample intervals are cut where the mode changes (tooth,
+        stiffness phase or contact of one mesh, from the state) at the
+        crossing of that change's guard (interpolated between the samples),
+        and the saltation matrix ``I + (f+ - f-) n^T / (dg/dt)`` of the guard
+        ``g`` enters there (the damper force jumps at a contact change; a
+        continuous change gives the identity): so tooth separation enters
+        with the durations and jumps it has on that orbit.  A piece
+        contributes ``expm(A_m h)``, ``A_m`` the exact Jacobian of the flow
+        at its middle, plus, where ``A`` changes along it (a stiffness
+        ramp), the first-order term of the change ``A_b - A_a`` between its
+        ends (:func:`_ramp_terms`; the frozen middle alone is only first
+        order in the sample interval for the stiff, fast-decaying modes of
+        a drive train).  On a section at a fixed angle of a
+        free body, a perturbation also moves the time the section is
+        reached; the projection ``I - f e_a^T / omega_a`` at the end takes
+        that in (``e_a`` the body's angle, ``omega_a`` its speed).  Against
+        central differences of the map on the paper model: 1e-4..6e-4
+        relative (J_l = 3e-4, 7.5e-3 with separation, 2e-2); the frozen
+        middle without the projection was off by 2.6e-3, 8.9e-2, 4.1e-2."""
         m = self.model
         T, X = self.last
         pv = p.vector()
         D = self._modes(p, w)
         nx = m.nx
-        # pieces: the sample intervals, cut where the mode changes; a run of
-        # samples in a mode of constant stiffness (no mesh on a ramp) is one
-        # piece, on a ramp each sample interval is one
-        table = m.phase_table(p)
-
-        def constant_stiffness(d):
-            return all(ph[int(d[ND * j + 1]), 2] == ph[int(d[ND * j + 1]), 3] for j, (_, ph) in enumerate(table))
-
-        tq, xq, dq, hq = [], [], [], []
+        ta, tb, xa, xb, dq = [], [], [], [], []
         seq = []  # in time order: a piece (its index in the batch) or a saltation matrix
-        run = None  # an open piece (t_a, x_a, mode) of constant stiffness
 
-        def piece(ta, xa, tb, xb, d):
-            if tb > ta:
-                seq.append(len(tq))
-                tq.append(0.5 * (ta + tb)); xq.append(0.5 * (xa + xb)); dq.append(d); hq.append(tb - ta)
+        def piece(t0, x0, t1, x1, d):
+            if t1 > t0:
+                seq.append(len(ta))
+                ta.append(t0); tb.append(t1); xa.append(x0); xb.append(x1); dq.append(d)
 
         for i in range(len(T) - 1):
             d0, d1 = D[:, i], D[:, i + 1]
-            same = np.array_equal(d0, d1)
-            if same:
-                ends, jump = [(T[i], X[i], T[i + 1], X[i + 1], d0)], None
-            else:
-                tc, xc, jump = self._crossing(p, w, T, X, i, d0, d1)
-                ends = [(T[i], X[i], tc, xc, d0), (tc, xc, T[i + 1], X[i + 1], d1)]
-            for k, (ta, xa, tb, xb, d) in enumerate(ends):
-                if k == 1:
-                    if run is not None:
-                        piece(run[0], run[1], ta, xa, run[2]); run = None
-                    if jump is not None:
-                        seq.append(jump)
-                if constant_stiffness(d):
-                    if run is None:
-                        run = (ta, xa, d)
-                else:
-                    if run is not None:
-                        piece(run[0], run[1], ta, xa, run[2]); run = None
-                    piece(ta, xa, tb, xb, d)
-        if run is not None:
-            piece(run[0], run[1], T[-1], X[-1], run[2])
+            if np.array_equal(d0, d1):
+                piece(T[i], X[i], T[i + 1], X[i + 1], d0)
+                continue
+            tc, xc, jump = self._crossing(p, w, T, X, i, d0, d1)
+            piece(T[i], X[i], tc, xc, d0)
+            if jump is not None:
+                seq.append(jump)
+            piece(tc, xc, T[i + 1], X[i + 1], d1)
         M = np.eye(nx)
-        if tq:
-            K = len(tq)
-            A = m.eval_mapped(m.f_jac, np.array(tq), np.array(xq).T, pv, np.array(dq).T, w)
-            Ex = _expm_batch(A.reshape(nx, K, nx).transpose(1, 0, 2), np.array(hq))
+        if ta:
+            K = len(ta)
+            ta, tb, xa, xb, dq = map(np.array, (ta, tb, xa, xb, dq))
+            h = tb - ta
+            # the Jacobian at the pieces' middles and ends, in one call
+            A = m.eval_mapped(m.f_jac, np.r_[0.5 * (ta + tb), ta, tb], np.r_[0.5 * (xa + xb), xa, xb].T, pv,
+                              np.tile(dq.T, 3), w).reshape(nx, 3 * K, nx).transpose(1, 0, 2) * np.tile(h, 3)[:, None, None]
+            Ex = _ramp_terms(A[:K], A[2 * K:] - A[K:2 * K])
             for op in seq:
                 M = (Ex[op] if isinstance(op, int) else op) @ M
+        if self.free_anchor:
+            # the section is reached when the angle body has turned the span
+            f = fast(m.f_ode, m)(T[-1], X[-1], pv, D[:, -1], w).ravel()
+            omega = f[self.ia] + coords.ratios[self.angle_body] * w
+            M = M - np.outer(f / omega, M[self.ia])
         return coords.R @ M @ coords.E
 
     def _crossing(self, p, w, T, X, i, d0, d1):
@@ -469,30 +466,77 @@ def linearised_jacobian(model, p: ParameterSet, w: float, coords: SectionCoordin
     return coords.R @ M @ coords.E
 
 
-def _expm_batch(A, t):
-    """``expm(A_i t_i)`` of a stack ``A`` ``(k, n, n)`` (one batched
-    eigendecomposition; :func:`_expm` for an ill-conditioned one)."""
-    lam, V = np.linalg.eig(A)
-    out = np.empty(A.shape)
-    cond = np.linalg.cond(V)
-    ok = cond < 1e8
-    if np.any(ok):
-        Vi = np.linalg.inv(V[ok])
-        out[ok] = np.real(np.einsum("kij,kj,kjl->kil", V[ok], np.exp(lam[ok] * t[ok, None]), Vi))
-    for i in np.flatnonzero(~ok):
-        out[i] = _expm(A[i], t[i])
-    return out
+#: Pade 13 coefficients and the norm it is accurate to (Higham 2005)
+_PADE13 = (64764752532480000., 32382376266240000., 7771770303897600., 1187353796428800.,
+           129060195264000., 10559470521600., 670442572800., 33522128640., 1323241920.,
+           40840800., 960960., 16380., 182., 1.)
+_THETA13 = 5.371920351148152
 
 
-def _expm(A, t):
-    """``expm(A t)`` by eigendecomposition (~50 us for 8 x 8, where scaling and
-    squaring of a stiff ``A t`` takes milliseconds); scipy's ``expm`` when the
-    eigenvectors are ill-conditioned (a defective ``A``)."""
-    lam, V = np.linalg.eig(A)
-    if np.linalg.cond(V) < 1e8:
-        return np.real((V * np.exp(lam * t)) @ np.linalg.inv(V))
-    from scipy.linalg import expm  # deferred: scipy.linalg costs import time
-    return expm(A * t)
+def _expm_batch(A, t=None):
+    """``expm(A_i t_i)`` of a stack ``A`` ``(k, n, n)`` (``t`` default 1).
+
+    Pade 13 with scaling and squaring (Higham 2005), one scaling for the
+    whole stack, on the stack balanced by one diagonal similarity (the rows
+    of angles and rates of a drive train differ by 1e5 and more: unbalanced,
+    the result is off by 5e-6; balanced, 1e-11 of scipy's ``expm`` on the
+    paper model's stiff pieces).  Batched numpy throughout: ~10 us a matrix
+    for 8 x 8 (scipy's ``expm`` on a stiff one takes milliseconds);
+    defective matrices are no special case."""
+    A = np.asarray(A, float) if t is None else np.asarray(A, float) * np.asarray(t, float)[:, None, None]
+    if A.shape[0] == 0:
+        return A.copy()
+    n = A.shape[-1]
+    c = np.max(np.abs(A), axis=0)
+    rows, cols = c.sum(axis=1), c.sum(axis=0)
+    d = np.ones(n)
+    ok = (rows > 0) & (cols > 0)
+    d[ok] = np.sqrt(rows[ok] / cols[ok])
+    B = A * d / d[:, None]  # D^-1 A D
+    s = max(0, math.ceil(math.log2(max(float(np.max(np.abs(B).sum(axis=-2))), 1e-300) / _THETA13)))
+    B = B / 2.0 ** s
+    b = _PADE13
+    eye = np.eye(n)
+    B2 = B @ B
+    B4 = B2 @ B2
+    B6 = B4 @ B2
+    U = B @ (B6 @ (b[13] * B6 + b[11] * B4 + b[9] * B2) + b[7] * B6 + b[5] * B4 + b[3] * B2 + b[1] * eye)
+    V = B6 @ (b[12] * B6 + b[10] * B4 + b[8] * B2) + b[6] * B6 + b[4] * B4 + b[2] * B2 + b[0] * eye
+    E = np.linalg.solve(V - U, V + U)
+    for _ in range(s):
+        E = E @ E
+    return E / d * d[:, None]
+
+
+#: a piece whose flow Jacobian changes along it by more than this (relative,
+#: largest entry) gets the first-order term of the change
+RAMP_CHANGE = 1e-6
+
+
+def _ramp_terms(P, Q):
+    """Transition matrices of pieces of ``x' = A(t) x`` with ``A`` linear
+    along each: ``P = A_m h`` (the middle), ``Q = (A_b - A_a) h`` (the
+    change between the ends), stacks ``(k, n, n)``.
+
+    ``expm(P)`` plus, where ``Q`` is not negligible, the first-order
+    (Dyson) term ``int_0^1 expm(P (1 - u)) (u - 1/2) Q expm(P u) du``,
+    exact for the stiff modes too: the blocks (1, 3) and (1, 2) of
+    ``expm([[P, Q, 0], [0, P, I], [0, 0, P]])`` (Van Loan 1978) give the
+    integrals with weights ``u`` and 1.  (A Magnus series instead needs
+    ``|A h| < pi``: the paper model's fast damped modes have ~200.)"""
+    E = _expm_batch(P)
+    k, n, _ = P.shape
+    big = np.max(np.abs(Q), axis=(1, 2)) > RAMP_CHANGE * np.max(np.abs(P), axis=(1, 2))
+    r = np.flatnonzero(big)
+    if r.size:
+        Z = np.zeros((r.size, 3 * n, 3 * n))
+        for j in range(3):
+            Z[:, j * n:(j + 1) * n, j * n:(j + 1) * n] = P[r]
+        Z[:, :n, n:2 * n] = Q[r]
+        Z[:, n:2 * n, 2 * n:] = np.eye(n)
+        F = _expm_batch(Z)
+        E[r] = F[:, :n, :n] + F[:, :n, 2 * n:] - 0.5 * F[:, :n, n:2 * n]
+    return E
 
 
 # ------------------------------------------------------------------ results
@@ -692,7 +736,6 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
         r, err = measure(y, rt)
     except SolverError as e:
         return _NewtonResult(y, B, math.inf, hist, False, f"the first map evaluation failed ({e})")
-    salted = False  # B built along an orbit that changes contact (with its saltations)
     # the first orbit's own matrix (its mode runs and flank saltations): for a
     # warm start always (measured on the 400-point sweep with the secant
     # predictor: 1095 -> 976 map evaluations; the orbit's matrix contracts
@@ -702,7 +745,6 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
     contact = smap.changes_contact(p, w)
     if not rebuild_first or contact:
         B = smap.jacobian(p, w, coords) - np.eye(len(y))
-        salted = contact
     hist.append(err)
     rebuilt = False
     exact = rt <= er  # the last evaluation at the deciding tolerance
@@ -749,11 +791,13 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
         y, r, err = y + s, r2, err2
         hist.append(err)
         contact = smap.changes_contact(p, w)
-        if (contact and not salted) or (err > 0.05 * hist[-2] and (not rebuilt or contact)):
-            salted = salted or contact
-            # poor contraction (the linearised phases miss what this orbit does,
-            # e.g. tooth separation): the matrix along the orbit itself (once;
-            # each time on an orbit that changes contact, whose separation moves)
+        if contact or (err > 0.05 * hist[-2] and not rebuilt):
+            # the matrix along the orbit itself: on every orbit that changes
+            # contact (its separation moves with the iterate, and the map is
+            # strongly nonlinear there: at J_l = 7.5e-3 Newton then needs 4
+            # maps cold and 3 warm from a 1 % neighbour, against 6 and 4 with
+            # Broyden updates between rebuilds), and once where the
+            # contraction is poor (the linearised phases miss what it does)
             B = smap.jacobian(p, w, coords) - np.eye(len(y))
             rebuilt = True
         if exact and len(hist) >= 4 and err > 0.5 * hist[-2] and err < 100 * tol and err > tol:
