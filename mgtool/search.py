@@ -274,8 +274,8 @@ def _no_root_text(hist, lo, hi, name, unit: str = "", value_unit: str = ""):
     u = f" {unit}" if unit else ""
     vu = f" {value_unit}" if value_unit else ""
     good = [(q, v) for q, v in _sorted_in_range(hist, lo, hi) if not math.isnan(v)]
-    def value(v):  # with units, an undefined value is said in words, not "nan s"
-        return "undefined" if vu and math.isnan(v) else f"{v:.4g}{vu}"
+    def value(v):  # an undefined value is said in words, not "nan" (nor "nan s")
+        return "undefined" if math.isnan(v) else f"{v:.4g}{vu}"
     seen = ", ".join(f"{q:.4g}{u}: {value(v)}" for q, v in sorted(hist))
     if not good:
         return ("undefined", (lo, hi), f"{name} is undefined at every value evaluated in {lo:g}:{hi:g}{u} "
@@ -285,10 +285,11 @@ def _no_root_text(hist, lo, hi, name, unit: str = "", value_unit: str = ""):
     if edges:
         (qd, vd), qu = min(edges, key=lambda e: abs(e[0][1]))
         a, b = sorted((qd, qu))
+        where = (f"its last defined value before it becomes undefined at {qu:.6g}{u}" if qu > qd else
+                 f"its first defined value after {qu:.6g}{u}, where it is still undefined")
         return ("edge_of_defined_region", (a, b),
-                f"{name} stays {sign} where defined and is {vd:.4g}{vu} at {qd:.6g}{u}, its last defined "
-                f"value before it becomes undefined at {qu:.6g}{u} (edge of the defined region, "
-                f"not a sign change; margins seen: {seen})")
+                f"{name} stays {sign} where defined and is {vd:.4g}{vu} at {qd:.6g}{u}, {where} (edge of the "
+                f"defined region, not a sign change; margins seen: {seen})")
     return ("no_sign_change", (lo, hi),
             f"{name} has no zero in {lo:g}:{hi:g}{u}: it stays {sign} (margins seen: {seen})")
 

@@ -162,3 +162,19 @@ def test_python_md_names_exist():
     made_by = {n for row in table.splitlines()[2:] for n in re.findall(r"`(\w+(?:\.\w+)?)`", row.split("|")[2])}
     assert len(names) > 15 and {"simulate", "steady_state", "critical_values"} <= made_by
     assert [n for n in sorted(names | made_by) if not resolves(n)] == []
+
+
+def test_edge_message_reads_in_the_direction_of_the_edge():
+    # D_R of the default critical search is undefined below its defined region:
+    # the line said "its last defined value before it becomes undefined at"
+    # a smaller J_l, and the JSON reason listed the undefined values as "nan"
+    from mgtool.search import explain, find_zero
+    above = find_zero(lambda q: 0.5 if q > 5e-3 else float("nan"), [1e-3, 4e-3, 7e-3, 3e-2], 1e-3, 3e-2,
+                      name="eta_D_R", max_evaluations=10)
+    assert above.status == "edge_of_defined_region"
+    assert "first defined value after" in above.message and "nan" not in above.message
+    assert "before it becomes undefined" not in explain(above, 1e-3, 3e-2, "kg m^2", "rad/s")
+    below = find_zero(lambda q: 1e-4 if q < 100 else float("nan"), [60, 90, 110, 150], 60, 150, name="eta_A",
+                      max_evaluations=10)
+    assert "its last defined value before it becomes undefined at" in below.message
+    assert "110: undefined" in below.message and "nan" not in below.message
