@@ -178,3 +178,11 @@ def test_edge_message_reads_in_the_direction_of_the_edge():
                       max_evaluations=10)
     assert "its last defined value before it becomes undefined at" in below.message
     assert "110: undefined" in below.message and "nan" not in below.message
+
+
+def test_solver_option_of_the_wrong_kind_says_what_is_allowed(capsys):
+    from mgtool.cli import main
+    assert main(["simulate", "--solver", "max_events_per_period=1.5"]) == 2
+    one_line_error(capsys, ("max_events_per_period", "1.5", "a whole number >= 1"))
+    assert main(["simulate", "--solver", "angle_scale=abc"]) == 2
+    one_line_error(capsys, ("angle_scale", "abc", "a finite number"))

@@ -154,7 +154,8 @@ def solver_options(args):
         try:
             v = kind(value)
         except ValueError:
-            raise ParameterError(f"--solver {name}={value!r}: expects a {kind.__name__}") from None
+            what = "a whole number >= 1" if kind is int else "a finite number"
+            raise ParameterError(f"--solver {name}={value!r}: expects {what}") from None
         if kind is float and not math.isfinite(v):
             raise ParameterError(f"--solver {name}={value}: must be finite")
         if kind is int and v < 1:
