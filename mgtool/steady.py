@@ -329,12 +329,14 @@ class SectionMap:
                 seq.append(len(ta))
                 ta.append(t0); tb.append(t1); xa.append(x0); xb.append(x1); dq.append(d)
 
+        changes = np.flatnonzero(np.any(D[:, 1:] != D[:, :-1], axis=0))
+        cross = dict(zip(changes, self._crossings(p, w, T, X, D, changes)))
         for i in range(len(T) - 1):
             d0, d1 = D[:, i], D[:, i + 1]
-            if np.array_equal(d0, d1):
+            if i not in cross:
                 piece(T[i], X[i], T[i + 1], X[i + 1], d0)
                 continue
-            tc, xc, jump = self._crossing(p, w, T, X, i, d0, d1)
+            tc, xc, jump = cross[i]
             piece(T[i], X[i], tc, xc, d0)
             if jump is not None:
                 seq.append(jump)
@@ -357,47 +359,62 @@ class SectionMap:
             M = M - np.outer(f / omega, M[self.ia])
         return coords.R @ M @ coords.E
 
-    def _crossing(self, p, w, T, X, i, d0, d1):
-        """Where the mode changes from ``d0`` (sample ``i``) to ``d1``
-        (sample ``i + 1``): ``(t, x, saltation matrix or None)``.  A change of
-        one mesh's tooth/stiffness phase or contact is placed at the root of
-        its guard's cubic Hermite between the samples (phase end or start,
-        drive or back flank; the state there from the flow's cubic Hermite);
-        changes of several meshes at once at the later sample, unsalted."""
+    def _crossings(self, p, w, T, X, D, idx):
+        """Where the mode changes from sample ``i`` to ``i + 1``, for each
+        ``i`` in ``idx``: a list of ``(t, x, saltation matrix or None)``.  A
+        change of one mesh's tooth/stiffness phase or contact is placed at
+        the root of its guard's cubic Hermite between the samples (phase end
+        or start, drive or back flank; the state there from the flow's cubic
+        Hermite); changes of several meshes at once at the later sample,
+        unsalted.  All of them in six mapped calls."""
         m = self.model
-        diff = np.flatnonzero(d0 != d1)
-        meshes = set(int(k) // ND for k in diff)
-        if len(meshes) != 1:
-            return T[i + 1], X[i + 1], None
-        j = meshes.pop()
-        c0, c1 = d0[ND * j + 2], d1[ND * j + 2]
-        if c0 != c1:
-            gi = 4 * j + (2 if DRIVE in (c0, c1) else 3)
-        else:  # tooth or phase: forward across the phase end, backward across its start
-            fwd = (d1[ND * j], d1[ND * j + 1]) > (d0[ND * j], d0[ND * j + 1])
-            gi = 4 * j + (0 if fwd else 1)
-        # the guard's cubic Hermite between the samples (values and rates)
         pv = p.vector()
-        tt, XX = np.array([T[i], T[i + 1]]), np.column_stack([X[i], X[i + 1]])
-        G = m.eval_mapped(m.f_guard, tt, XX, pv, d0, w)
+        out = [(T[i + 1], X[i + 1], None) for i in idx]
+        one, gis = [], []
+        for c, i in enumerate(idx):
+            d0, d1 = D[:, i], D[:, i + 1]
+            meshes = set(int(k) // ND for k in np.flatnonzero(d0 != d1))
+            if len(meshes) != 1:
+                continue
+            j = meshes.pop()
+            c0, c1 = d0[ND * j + 2], d1[ND * j + 2]
+            if c0 != c1:
+                gi = 4 * j + (2 if DRIVE in (c0, c1) else 3)
+            else:  # tooth or phase: forward across the phase end, backward across its start
+                fwd = (d1[ND * j], d1[ND * j + 1]) > (d0[ND * j], d0[ND * j + 1])
+                gi = 4 * j + (0 if fwd else 1)
+            one.append(c); gis.append(gi)
+        if not one:
+            return out
+        i = np.asarray(idx)[one]
+        k = len(i)
+        gis = np.array(gis)
+        cols = np.arange(k)
+        D0, D1 = D[:, i], D[:, i + 1]
+        tt, XX, DD = np.r_[T[i], T[i + 1]], np.column_stack([X[i].T, X[i + 1].T]), np.tile(D0, 2)
+        # the guards' cubic Hermite between the samples (values and rates)
+        G = m.eval_mapped(m.f_guard, tt, XX, pv, DD, w)
         ng = G.shape[0] // 2
         h = T[i + 1] - T[i]
-        g0, g1, r0, r1 = G[gi, 0], G[gi, 1], G[ng + gi, 0] * h, G[ng + gi, 1] * h
-        frac = _cubic_root(g0, g1, r0, r1)
-        F = m.eval_mapped(m.f_ode, tt, XX, pv, d0, w) * h
+        frac = np.array([_cubic_root(G[g, c], G[g, k + c], G[ng + g, c] * h[c], G[ng + g, k + c] * h[c])
+                         for c, g in enumerate(gis)])
+        F = m.eval_mapped(m.f_ode, tt, XX, pv, DD, w) * np.r_[h, h]
         b = (1 - 3 * frac ** 2 + 2 * frac ** 3, frac - 2 * frac ** 2 + frac ** 3,
              3 * frac ** 2 - 2 * frac ** 3, -frac ** 2 + frac ** 3)
         tc = T[i] + frac * h
-        xc = b[0] * X[i] + b[1] * F[:, 0] + b[2] * X[i + 1] + b[3] * F[:, 1]
-        fm = fast(m.f_ode, m)(tc, xc, pv, d0, w).ravel()
-        fp = fast(m.f_ode, m)(tc, xc, pv, d1, w).ravel()
-        if np.array_equal(fm, fp):
-            return tc, xc, None
-        n = fast(m.f_guard_jac, m)(tc, xc, pv, d0, w)[gi]
-        gdot = float(m.eval_guards(tc, xc, p, d0, w)[1][gi])
-        if not abs(gdot) > 0:
-            return tc, xc, None
-        return tc, xc, np.eye(m.nx) + np.outer(fp - fm, n) / gdot
+        xc = b[0] * X[i].T + b[1] * F[:, :k] + b[2] * X[i + 1].T + b[3] * F[:, k:]
+        fm = m.eval_mapped(m.f_ode, tc, xc, pv, D0, w)
+        fp = m.eval_mapped(m.f_ode, tc, xc, pv, D1, w)
+        Gc = m.eval_mapped(m.f_guard, tc, xc, pv, D0, w)
+        nx = m.nx
+        Jg = m.eval_mapped(m.f_guard_jac, tc, xc, pv, D0, w).reshape(-1, k, nx)
+        for c, g in zip(cols, gis):
+            jump = None
+            gdot = Gc[ng + g, c]
+            if not np.array_equal(fm[:, c], fp[:, c]) and abs(gdot) > 0:
+                jump = np.eye(nx) + np.outer(fp[:, c] - fm[:, c], Jg[g, c]) / gdot
+            out[one[c]] = (tc[c], xc[:, c], jump)
+        return out
 
 
 def _cubic_root(g0, g1, r0, r1) -> float:
@@ -679,6 +696,13 @@ LOOSE_RTOL, LOOSE_BELOW = 1e-5, 1e-4
 #: the tolerance of a warm start's first map: its error (~5e-8) stays below
 #: what a neighbour's residual and the predicted last step allow
 WARM_RTOL = 1e-8
+#: a warm start's first step is taken unevaluated (the event-located
+#: analysis measures it) when ``err (FIRST_CONTRACTION + NONLINEAR err) +
+#: MAP_ERROR rtol`` is below tol: the orbit's own matrix contracts the first
+#: step by 1e-5..2e-2 (median 1e-4, measured on the 400-point sweep at
+#: residuals above 1e-4), the map's residual falls about as its square times
+#: 10-40 at tooth separation, and a map's error is ~5 rtol
+FIRST_CONTRACTION, NONLINEAR, MAP_ERROR = 1e-3, 40.0, 5.0
 
 
 #: the tolerance of the maps that decide convergence: their error (~5 rtol)
@@ -748,6 +772,15 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
     hist.append(err)
     rebuilt = False
     exact = rt <= er  # the last evaluation at the deciding tolerance
+    if not rebuild_first and err * (FIRST_CONTRACTION + NONLINEAR * err) + MAP_ERROR * rt < tol:
+        # a neighbour's start this close: its first step lands within tol
+        # (a sweep at tol 1e-7 from a predicted start: a map saved on ~30 % of
+        # its points); if not, the analysis's chord steps finish it
+        try:
+            return _NewtonResult(y + np.linalg.solve(B, -r), B, err * (FIRST_CONTRACTION + NONLINEAR * err)
+                                 + MAP_ERROR * rt, hist, True, "converged (predicted)", True)
+        except np.linalg.LinAlgError:
+            pass
     while (err >= tol or not exact) and len(hist) <= max_iter:
         if not exact and err < 10 * tol:
             # a loose evaluation already near tol (a start at or next to the
