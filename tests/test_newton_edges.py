@@ -130,3 +130,45 @@ def test_an_accuracy_floor_is_not_taken_for_a_subharmonic():
     assert tight.periodic and tight.k_periodic == 1
     for key in ("min", "max", "mean"):
         assert tight.summary()[key] == pytest.approx(1e-3 * full.summary()[key], rel=1e-6)
+
+
+def test_a_close_warm_start_takes_its_first_step_unevaluated(monkeypatch):
+    """At a sweep's tol 1e-7 a start 1e-5 away (a predictor's) takes one map
+    and the analysis measures the step; a start 3e-3 away (a neighbour 1 %
+    off) is not that close and is evaluated again. Both agree with the cold
+    steady state to the tolerance; at the default tol 1e-8 the rule never
+    applies (the warm map's error, ~5e-8, is above it)."""
+    import mgtool.steady as st
+    seen = []
+    orig = st._newton
+    monkeypatch.setattr(st, "_newton", lambda *a, **k: seen.append(orig(*a, **k)) or seen[-1])
+    m = load_model("paper_4dof")
+    p = m.default_params().replace(J_l=3e-4)
+    cold = steady_state(m, p, tol=1e-7)
+    rng = cold.summary()["max"] - cold.summary()["min"]
+    for J, one_map in ((3e-4 * (1 + 1e-4), True), (3e-4 * 1.01, False)):
+        start = steady_state(m, m.default_params().replace(J_l=J), tol=1e-7).section_state()
+        for tol, expect in ((1e-7, one_map), (1e-8, False)):
+            ss = steady_state(m, p, tol=tol, start=start)
+            nres = seen[-1]
+            assert ss.periodic and ss.method == "newton" and ss.mismatch < tol
+            assert (len(nres.history) == 1 and nres.predicted) == expect, (J, tol, nres.history)
+            for key in ("min", "max", "mean"):
+                assert abs(ss.summary()[key] - cold.summary()[key]) < 10 * tol * rng, key
+
+
+def test_a_first_step_that_misses_is_finished_by_the_analysis(monkeypatch):
+    """Forced (every warm start taken as close): a start 1 % away lands
+    ~1e-6 off, above tol; the analysis's chord steps finish it, and the
+    result agrees with the cold one."""
+    import mgtool.steady as st
+    monkeypatch.setattr(st, "MAP_ERROR", -1e6)
+    m = load_model("paper_4dof")
+    p = m.default_params().replace(J_l=3e-4)
+    cold = steady_state(m, p)
+    start = steady_state(m, m.default_params().replace(J_l=3.03e-4)).section_state()
+    ss = steady_state(m, p, start=start)
+    assert ss.periodic and ss.method == "newton" and "chord step" in ss.method_note, ss.method_note
+    rng = cold.summary()["max"] - cold.summary()["min"]
+    for key in ("min", "max", "mean"):
+        assert abs(ss.summary()[key] - cold.summary()[key]) < 1e-7 * rng, key
