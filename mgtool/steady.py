@@ -389,7 +389,6 @@ class SectionMap:
         i = np.asarray(idx)[one]
         k = len(i)
         gis = np.array(gis)
-        cols = np.arange(k)
         D0, D1 = D[:, i], D[:, i + 1]
         tt, XX, DD = np.r_[T[i], T[i + 1]], np.column_stack([X[i].T, X[i + 1].T]), np.tile(D0, 2)
         # the guards' cubic Hermite between the samples (values and rates)
@@ -408,7 +407,7 @@ class SectionMap:
         Gc = m.eval_mapped(m.f_guard, tc, xc, pv, D0, w)
         nx = m.nx
         Jg = m.eval_mapped(m.f_guard_jac, tc, xc, pv, D0, w).reshape(-1, k, nx)
-        for c, g in zip(cols, gis):
+        for c, g in enumerate(gis):
             jump = None
             gdot = Gc[ng + g, c]
             if not np.array_equal(fm[:, c], fp[:, c]) and abs(gdot) > 0:
@@ -772,13 +771,13 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
     hist.append(err)
     rebuilt = False
     exact = rt <= er  # the last evaluation at the deciding tolerance
-    if not rebuild_first and err * (FIRST_CONTRACTION + NONLINEAR * err) + MAP_ERROR * rt < tol:
+    first = err * (FIRST_CONTRACTION + NONLINEAR * err) + MAP_ERROR * rt  # after the first step
+    if not rebuild_first and first < tol:
         # a neighbour's start this close: its first step lands within tol
         # (a sweep at tol 1e-7 from a predicted start: a map saved on ~30 % of
         # its points); if not, the analysis's chord steps finish it
         try:
-            return _NewtonResult(y + np.linalg.solve(B, -r), B, err * (FIRST_CONTRACTION + NONLINEAR * err)
-                                 + MAP_ERROR * rt, hist, True, "converged (predicted)", True)
+            return _NewtonResult(y + np.linalg.solve(B, -r), B, first, hist, True, "converged (predicted)", True)
         except np.linalg.LinAlgError:
             pass
     while (err >= tol or not exact) and len(hist) <= max_iter:
