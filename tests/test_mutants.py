@@ -213,3 +213,110 @@ def test_motion_mode_counts_over_the_whole_period_of_a_period_two_orbit():
     an = SimpleNamespace(orbit=orbit, foci=lambda p, w: {"single": 1.5, "double": -0.5})
     ss = SimpleNamespace(k_periodic=2, solution=SimpleNamespace(w_ref=1.0))
     assert motion_mode(an, None, ss) == (0, 1)
+
+
+def test_critical_driver_scans_linearly_for_a_range_through_zero(monkeypatch):
+    """A range with ``lo <= 0`` (here the load torque, -10..30 N m) is
+    scanned on ``linspace`` and searched in the parameter itself, not its
+    log (the branch docs/testing.md listed as never exercised)."""
+    from types import SimpleNamespace
+
+    from mgtool import tspdr
+    from mgtool.margins import TSPDR
+    from mgtool.tspdr import Evaluation
+    roots = {"A": -3.0, "B": 5.0, "C": 12.0, "D": 20.0}
+
+    def evaluation(base, param, q, start=None):
+        lead = {k: 1e-4 * (r - q) for k, r in roots.items()}
+        return Evaluation(q, dict(lead), dict(lead), lead, {k: False for k in roots}, (0, 0), True, "", None)
+    monkeypatch.setattr(tspdr, "ProcessPoolExecutor", _InlineExecutor)
+    monkeypatch.setattr(tspdr, "_eval_at", evaluation)
+    monkeypatch.setitem(tspdr._W, "an", SimpleNamespace(config=TSPDR()))
+    res = tspdr.critical_values("paper_4dof", param="T_l", lo=-10.0, hi=30.0, scan_points=9, xtol=1e-9,
+                                eta_R=False)
+    qs = np.array([e.q for e in res.evaluations])
+    for g in np.linspace(-10.0, 30.0, 9):
+        assert np.min(np.abs(qs - g)) < 1e-12, g
+    for k, r in roots.items():
+        assert res.values[k].converged and res.values[k].value == pytest.approx(r, abs=1e-6), k
+
+
+# ------------------------------------------------------------------ modal
+def _geared_pair(law, c_mesh=0.0):
+    """Two gears on one mesh with the stiffness law ``law`` and damping
+    ``c_mesh`` (N s/m); a linear drive
+    ``c_d (w0 - omega)`` on a, a constant load on b."""
+    from mgtool.model import ModelBuilder
+    from mgtool.params import Parameter
+    pos = dict(lower=0.0, lower_open=True)
+    b = ModelBuilder("pair_test", [Parameter("J_a", "kg m^2", 2e-3, **pos), Parameter("J_b", "kg m^2", 5e-3, **pos),
+                                   Parameter("c_d", "N m s/rad", 0.5, lower=0.0),
+                                   Parameter("w0", "rad/s", 150.0, **pos), Parameter("T_L", "N m", 20.0)])
+    P = b.p
+    b.body("a", P["J_a"]); b.body("b", P["J_b"])
+    b.mesh("mesh", "a", "b", 0.04, 0.07, 20.0, law, c_mesh, 1e-5, 0.0)
+    b.torque("drive", "a", lambda w: P["c_d"] * (P["w0"] - w), lambda: (0.5 * P["w0"], 1.5 * P["w0"]))
+    b.torque("load", "b", lambda w: -P["T_L"])
+    return b.build()
+
+
+def test_mean_stiffness_is_the_time_average_of_an_asymmetric_law():
+    """A ramp up of 0.2 and a ramp down of 0.05 of the pitch: the mean is
+    the integral of the piecewise-linear law (trapezoids, checked by a fine
+    quadrature here), not a left-rectangle sum, which Eq. (3)'s equal
+    ramps cannot tell apart (mutant: ``(end - start) * k_start``)."""
+    from mgtool.model import MeshPhase, StiffnessLaw
+    from mgtool.modal import stiffness_levels
+    k1, k2 = 1.0e8, 1.8e8
+    xs = (0.0, 0.5, 0.7, 0.9, 0.95, 1.0)
+    ks = (k1, k1, k2, k2, k1, k1)
+    law = StiffnessLaw([MeshPhase(f"p{i}", xs[i], xs[i + 1], ks[i], ks[i + 1]) for i in range(5)], [])
+    m = _geared_pair(law)
+    lv = stiffness_levels(m, m.default_params())
+    grid = np.linspace(0.0, 1.0, 200001)
+    k = np.interp(grid, xs, ks)
+    quad = float(np.sum(0.5 * (k[1:] + k[:-1]) * np.diff(grid)))
+    assert lv["mean"] == pytest.approx(quad, rel=1e-9)
+    assert lv["mean"] == pytest.approx(k1 + (k2 - k1) * (0.2 / 2 + 0.2 + 0.05 / 2), rel=1e-13)
+    assert lv["single"] == k1 and lv["double"] == k2
+    assert lv["paper_mean"] == pytest.approx(k1 + (k2 - k1) * 0.2, rel=1e-13)
+
+
+def test_linearisation_damping_matrix_is_positive():
+    """``C``: the drive's slope ``c_d`` on gear a plus the mesh damping,
+    which acts on the same line-of-action twist as the mesh stiffness, so
+    ``C = diag(c_d, 0) + (c_mesh / k) K`` (mutant: ``C = +M A_22``)."""
+    from mgtool.model import constant_stiffness
+    from mgtool.modal import linearise
+    k, c_mesh = 1.3e8, 250.0
+    m = _geared_pair(constant_stiffness(k), c_mesh)
+    p = m.default_params()
+    lin = linearise(m, p, "mean")
+    assert lin.K[0, 0] == pytest.approx(k * 0.04 ** 2, rel=1e-12)
+    expect = np.diag([p["c_d"], 0.0]) + (c_mesh / k) * lin.K
+    np.testing.assert_allclose(lin.C, expect, rtol=1e-12, atol=1e-12 * c_mesh * 0.07 ** 2)
+
+
+# ------------------------------------------------------------------ reduce
+def test_partition_trajectories_are_the_weighted_cluster_means():
+    """Every split's reduced twist and velocity over a run equal Eqs. (6)-(8)
+    written out, ``sum_S J g phi / sum_S J g^2 - (same over A)`` of the
+    angles and of the rates (mutant: the velocity returned as the twist)."""
+    from mgtool.loading import load_model
+    from mgtool.reduce import partition_trajectories
+    from mgtool.simulate import simulate
+    m = load_model("paper_4dof")
+    p = m.default_params()
+    sol = simulate(m, p, 1e-3)
+    J, g = m.inertias(p), m.ratios(p)
+    n = len(m.free_bodies)
+    col = {b: i for i, b in enumerate(m.free_bodies)}
+
+    def centre(cluster, X):
+        return sum(J[b] * g[b] * X[:, col[b]] for b in cluster) / sum(J[b] * g[b] ** 2 for b in cluster)
+    traj = partition_trajectories(m, sol)
+    assert len(traj) == 2 ** (n - 1) - 1
+    for (S, A), (delta, vel) in traj.items():
+        for got, X in ((delta, sol.x[:, :n]), (vel, sol.x[:, n:])):
+            want = centre(S, X) - centre(A, X)
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * max(np.max(np.abs(want)), 1e-300))
