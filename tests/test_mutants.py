@@ -320,3 +320,78 @@ def test_partition_trajectories_are_the_weighted_cluster_means():
         for got, X in ((delta, sol.x[:, :n]), (vel, sol.x[:, n:])):
             want = centre(S, X) - centre(A, X)
             np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * max(np.max(np.abs(want)), 1e-300))
+
+
+def test_mode_shapes_have_their_largest_entry_positive():
+    """Documented normalisation: ``v^T M v = 1``, largest entry positive
+    (mutant: the sign test inverted)."""
+    from mgtool.loading import load_model
+    from mgtool.modal import modal_analysis
+    m = load_model("paper_4dof")
+    res = modal_analysis(m, m.default_params(), "mean")
+    M = res.linearisation.M
+    for md in res.modes:
+        v = np.asarray(md.shape)
+        assert v[np.argmax(np.abs(v))] > 0, md.number
+        assert float(v @ M @ v) == pytest.approx(1.0, rel=1e-10)
+
+
+def test_overdamped_mode_damping_ratio_closed_form():
+    """One gear on its mesh (gear_rattle_1dof) with the mesh damping at
+    three times critical: two real eigenvalues, ``zeta = c / (2 sqrt(k J))``
+    from their sum and product (mutant: the factor 2 dropped)."""
+    from mgtool.loading import load_model
+    from mgtool.modal import modal_analysis, stiffness_levels
+    m = load_model("gear_rattle_1dof")
+    p = m.default_params()
+    k = stiffness_levels(m, p)["single"]
+    r, J = p["r_b2"], p["J_2"]
+    c_crit = 2 * math.sqrt(k * r ** 2 * J) / r ** 2  # N s/m at the mesh
+    p = p.replace(c_m=3.0 * c_crit)
+    md = modal_analysis(m, p, "single").modes[0]
+    assert md.damped_frequency == 0.0 and len(md.eigenvalues) == 2
+    assert all(abs(complex(e).imag) < 1e-9 * abs(e) for e in md.eigenvalues)
+    assert md.damping_ratio == pytest.approx(3.0, rel=1e-9)
+    assert md.frequency == pytest.approx(math.sqrt(k * r ** 2 / J) / (2 * math.pi), rel=1e-12)
+
+
+@pytest.fixture()
+def wavy_frequency(monkeypatch):
+    """``natural_frequency`` replaced by ``100 + 50 sin(ln(J / 1e-3))`` Hz, so
+    the inversion has several roots known in closed form."""
+    from mgtool import modal
+    f = lambda J: 100.0 + 50.0 * math.sin(math.log(J / 1e-3))  # noqa: E731
+    monkeypatch.setattr(modal, "natural_frequency", lambda model, p, mode=2, stiffness="mean": f(p["J_l"]))
+    return f
+
+
+def test_inversion_returns_the_root_nearest_the_start_value(wavy_frequency):
+    """Target 125 Hz: ``sin(ln(J/1e-3)) = 0.5``, roots ``1e-3 exp(pi/6 +
+    2 pi n)`` and ``1e-3 exp(5 pi/6 + 2 pi n)``; from J_l = 3e-3 (ln 3 = 1.10)
+    the nearest in ln J is 1e-3 exp(pi/6), 0.58 away (5 pi/6 is 1.52 away;
+    mutant: the farthest root)."""
+    from mgtool.loading import load_model
+    from mgtool.modal import invert_parameter
+    m = load_model("paper_4dof")
+    p = m.default_params().replace(J_l=3e-3)
+    lo, hi = 1e-6, 1.0
+    inv = invert_parameter(m, p, 125.0, mode=2, param="J_l", bounds=(lo, hi), points=97)
+    want = sorted(1e-3 * math.exp(a + 2 * math.pi * n) for a in (math.pi / 6, 5 * math.pi / 6)
+                  for n in range(-2, 2) if lo < 1e-3 * math.exp(a + 2 * math.pi * n) < hi)
+    np.testing.assert_allclose(sorted(inv.roots), want, rtol=1e-9)
+    assert inv.value == pytest.approx(1e-3 * math.exp(math.pi / 6), rel=1e-9)
+    assert inv.frequency == pytest.approx(125.0, rel=1e-9)
+
+
+def test_inversion_counts_a_root_on_a_scan_point_once(wavy_frequency):
+    """A target met exactly at a scan point is one root (mutant: ``g[i]
+    g[i+1] <= 0`` brackets it once more from the left)."""
+    from mgtool.loading import load_model
+    from mgtool.modal import invert_parameter
+    m = load_model("paper_4dof")
+    p = m.default_params().replace(J_l=3e-3)
+    lo, hi, n = 1e-4, 1e-2, 9  # ln J from -2.30 to 2.30 around 1e-3: f rises through the range
+    u = np.linspace(math.log(lo), math.log(hi), n)
+    target = wavy_frequency(math.exp(u[4]))  # the scan's own value at 1e-3: 100 Hz exactly
+    inv = invert_parameter(m, p, target, bounds=(lo, hi), points=n)
+    assert len(inv.roots) == 1 and inv.roots[0] == pytest.approx(1e-3, rel=1e-12)
