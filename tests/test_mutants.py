@@ -395,3 +395,46 @@ def test_inversion_counts_a_root_on_a_scan_point_once(wavy_frequency):
     target = wavy_frequency(math.exp(u[4]))  # the scan's own value at 1e-3: 100 Hz exactly
     inv = invert_parameter(m, p, target, bounds=(lo, hi), points=n)
     assert len(inv.roots) == 1 and inv.roots[0] == pytest.approx(1e-3, rel=1e-12)
+
+
+# ------------------------------------------------------------------ spectrum
+def test_line_spectrum_mean_sign_nyquist_line_and_parseval():
+    """A negative mean stays negative (mutant: ``abs``); with N even the
+    Nyquist line is not doubled (mutant: doubled) and the fluctuation energy
+    equals the mean square of the samples about their mean (Parseval;
+    mutant: the Nyquist line's share divided instead of multiplied)."""
+    from mgtool.spectrum import line_spectrum
+    T, K, M = 1e-3, 2, 16
+    N = K * M
+    i = np.arange(N)
+    t = i * K * T / N
+    y = -3.0 + 2.0 * np.cos(2 * math.pi * t / T + 0.4) + 0.5 * (-1.0) ** i
+    sp = line_spectrum(y, T, K)
+    assert sp.mean == pytest.approx(-3.0, rel=1e-13)
+    assert sp.amplitudes[K] == pytest.approx(2.0, rel=1e-12) and sp.phases[K] == pytest.approx(0.4, abs=1e-12)
+    assert sp.amplitudes[-1] == pytest.approx(0.5, rel=1e-12)
+    assert sp.ac_energy() == pytest.approx(float(np.mean((y - y.mean()) ** 2)), rel=1e-12)
+
+
+def test_integral_spectrum_phases_agree_with_the_dft_of_its_samples():
+    """The exact Fourier integrals of the steady mesh force and the DFT of
+    its own uniform samples give the same complex harmonics (to the DFT's
+    aliasing, measured 0.017 N at 256 points per period, against lines of
+    2-16 N; 0.009 N on the mean): phases relative to the first sample (mutants: the kernel's
+    sign flipped, phases conjugated; the phase taken from t = 0)."""
+    from mgtool.loading import load_model
+    from mgtool.simulate import SolverOptions, steady_state
+    from mgtool.spectrum import line_spectrum, mesh_force_spectrum
+    m = load_model("paper_4dof")
+    p = m.default_params()
+    ss = steady_state(m, p, SolverOptions(), analyse_periods=1)
+    sp = mesh_force_spectrum(m, ss, n_harmonics=8, points_per_period=256)
+    dft = line_spectrum(sp.signal, sp.period, sp.n_periods, sp.t[0])
+    K = sp.n_periods
+    lines = K * np.arange(1, 6)
+    a = sp.amplitudes[lines] * np.exp(1j * sp.phases[lines])
+    b = dft.amplitudes[lines] * np.exp(1j * dft.phases[lines])
+    np.testing.assert_allclose(a, b, rtol=0, atol=0.01 * np.max(np.abs(a)))
+    # the mean of the exact integrals is the balance law's T_l / r_b2
+    assert sp.mean == pytest.approx(p["T_l"] / p["r_b2"], rel=1e-7)
+    assert abs(dft.mean - sp.mean) < 0.01 * np.max(np.abs(a))
