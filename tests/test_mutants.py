@@ -435,6 +435,68 @@ def test_integral_spectrum_phases_agree_with_the_dft_of_its_samples():
     a = sp.amplitudes[lines] * np.exp(1j * sp.phases[lines])
     b = dft.amplitudes[lines] * np.exp(1j * dft.phases[lines])
     np.testing.assert_allclose(a, b, rtol=0, atol=0.01 * np.max(np.abs(a)))
+    # line l is at l / span: harmonic n of the mesh at n / period (sp19: doubled)
+    np.testing.assert_allclose(sp.freqs[lines], np.arange(1, 6) / ss.period, rtol=1e-9)
     # the mean of the exact integrals is the balance law's T_l / r_b2
     assert sp.mean == pytest.approx(p["T_l"] / p["r_b2"], rel=1e-7)
     assert abs(dft.mean - sp.mean) < 0.01 * np.max(np.abs(a))
+
+
+def test_classify_band_holds_the_orders_either_side():
+    """Harmonic energies 1, 4, 4.84, 0.25, 2.25 (amplitudes 1.41 .. 2.12):
+    the dominant 3rd holds 39 %, the band of orders 2-4 74 %: "around"
+    (mutant: the band without order n - 1, 41 %: "spread")."""
+    from mgtool.spectrum import classify, line_spectrum
+    T, K, M = 1e-3, 1, 64
+    t = np.arange(K * M) * K * T / (K * M)
+    amps = np.sqrt(2 * np.array([1.0, 4.0, 4.84, 0.25, 2.25]))
+    y = 5.0 + sum(a * np.cos(2 * math.pi * n * t / T) for n, a in enumerate(amps, start=1))
+    c = classify(line_spectrum(y, T, K))
+    assert c["dominant"] == 3 and c["kind"] == "around"
+    assert c["dominant_share"] == pytest.approx(4.84 / 12.34, rel=1e-9)
+    assert c["band_share"] == pytest.approx((4.0 + 4.84 + 0.25) / 12.34, rel=1e-9)
+
+
+def _order_spectrum_of_lines(peaks):
+    """An OrderSpectrum of the two-stage reducer's counts over one train
+    period (30 and 23 tooth passes; shafts 3/2, 1, 1/2 revolutions) with
+    the line amplitudes ``peaks`` ({line: N}) and nothing else."""
+    from fractions import Fraction
+
+    from mgtool.spectrum import OrderSpectrum
+    span, n = 0.0628, 6 * 23
+    amp = np.zeros(n + 1)
+    for line, a in peaks.items():
+        amp[line] = a
+    return OrderSpectrum("mesh2", span, 1, {"mesh1": 30, "mesh2": 23},
+                         {"input_shaft": Fraction(3, 2), "intermediate_shaft": Fraction(1), "output_shaft": Fraction(1, 2)},
+                         np.arange(n + 1) / span, amp, np.zeros(n + 1), np.zeros(4), np.zeros(4))
+
+
+def test_order_spectrum_lines_and_orders():
+    """``lines()`` lists line l with the amplitude at l and its frequency l /
+    span (mutant: indices off by one); a shaft's order is the line over the
+    shaft's revolutions in the span (mutant: inverted)."""
+    sp = _order_spectrum_of_lines({30: 48.0, 115: 31.7, 23: 16.4})
+    got = sp.lines(3)
+    assert [d["line"] for d in got] == [30, 115, 23]
+    for d, a in zip(got, (48.0, 31.7, 16.4)):
+        assert d["amplitude"] == a and d["frequency"] == pytest.approx(d["line"] / sp.span, rel=1e-15)
+    o = got[0]["orders"]
+    assert o["mesh1"] == 1.0 and o["mesh2"] == pytest.approx(30 / 23)
+    assert o["input_shaft"] == 20.0 and o["intermediate_shaft"] == 30.0 and o["output_shaft"] == 60.0
+    assert got[0]["label"] == "1 f_mesh1" and got[1]["label"] == "5 f_mesh2"
+
+
+def test_section_cycles_counts_each_mesh_of_a_train():
+    """Over one train period of the two-stage reducer mesh1 passes 30 teeth
+    and mesh2 23 (the counts test_multistage finds by brute force; mutant:
+    mesh j's tooth index read from column j of the discrete state, not ND j)."""
+    from mgtool.loading import load_model
+    from mgtool.spectrum import section_cycles
+    from mgtool.train import train_steady_state
+    m = load_model("two_stage_reducer", drive="speed")
+    p = m.default_params()
+    tp = m.train_period(p, p["Omega"])
+    ss = train_steady_state(m, p)
+    assert [section_cycles(ss.solution, j) for j in range(2)] == [tp.cycles["mesh1"], tp.cycles["mesh2"]] == [30, 23]
