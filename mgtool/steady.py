@@ -164,6 +164,11 @@ def mode_from_state(model):
     return ca.vertcat(*d) if d else ca.SX(0, 1)
 
 
+#: the most CVODES steps of the section map in one sample interval (1/64 of a
+#: mesh cycle): a normal one takes ~60 on the paper model
+MAP_MAX_STEPS = 20000
+
+
 class SectionMap:
     """The mode-free flow from one section to the next in one CVODES call.
 
@@ -233,11 +238,16 @@ class SectionMap:
         """The map's integrator at relative tolerance ``rtol`` (and the
         options' ``atol`` scaled alike), compiled once per tolerance.  A step
         never spans more than one sample interval: at a loose tolerance the
-        error test could otherwise step over the mesh's kinks unseen."""
+        error test could otherwise step over the mesh's kinks unseen.  At
+        most ``MAP_MAX_STEPS`` steps per sample interval (~60 on the paper
+        model): a Newton iterate far from the orbit can chatter on a flank
+        (the mode-free flow switching at every step) and is better refused
+        (the line search then halves the step) than integrated for seconds;
+        SUNDIALS' own warnings are off (the failure is handled, not shown)."""
         if rtol not in self._Fs:
             o = self.opts
-            iopts = {"abstol": o.atol * rtol / o.rtol, "reltol": rtol, "max_num_steps": 500000,
-                     "max_step_size": 1.0 / (len(self.grid) - 1)}
+            iopts = {"abstol": o.atol * rtol / o.rtol, "reltol": rtol, "max_num_steps": MAP_MAX_STEPS,
+                     "max_step_size": 1.0 / (len(self.grid) - 1), "disable_internal_warnings": True}
             self._Fs[rtol] = ca.integrator("section_map", o.method, self._dae, 0.0, list(self.grid[1:]), iopts)
         return self._Fs[rtol]
 
@@ -835,6 +845,14 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
         if exact and len(hist) >= 4 and err > 0.5 * hist[-2] and err < 100 * tol and err > tol:
             # no longer contracting just above tol: the accuracy floor of the map
             return _NewtonResult(y, B, err, hist, False, f"stalled at {err:.2e} (accuracy floor)")
+        if len(hist) >= 4 and min(hist[-3:]) > 0.5 * min(hist[:-3]):
+            # three steps without halving the best residual: far from the orbit
+            # (a neighbour's start across a change of motion); the caller starts
+            # again from the static equilibrium or runs in (measured: such
+            # iterates wandered for 12 steps, their maps chattering for seconds)
+            return _NewtonResult(y, B, err, hist, False,
+                                 f"not contracting (residual {err:.2e} after {len(hist) - 1} steps, "
+                                 f"best {min(hist):.2e})")
     ok = err < tol and exact
     return _NewtonResult(y, B, err, hist, ok, "converged" if ok else f"not converged after {max_iter} steps")
 

@@ -172,3 +172,28 @@ def test_a_first_step_that_misses_is_finished_by_the_analysis(monkeypatch):
     rng = cold.summary()["max"] - cold.summary()["min"]
     for key in ("min", "max", "mean"):
         assert abs(ss.summary()[key] - cold.summary()[key]) < 1e-7 * rng, key
+
+
+def test_a_far_warm_start_gives_up_early_and_starts_again_cold(monkeypatch):
+    """A start from far across a change of motion (the orbit at J_l = 5e-4
+    for 2e-2; in a 16-point sweep the predictor extrapolated such starts):
+    Newton iterates from such starts wandered for 12 steps, their maps
+    chattering for seconds; now Newton stops after steps that do not halve
+    the residual, and the cold start finds the steady state the cold start
+    alone finds."""
+    import mgtool.steady as st
+    seen = []
+    orig = st._newton
+    monkeypatch.setattr(st, "_newton", lambda *a, **k: seen.append(orig(*a, **k)) or seen[-1])
+    m = load_model("paper_4dof")
+    p = m.default_params().replace(J_l=2e-2)
+    start = steady_state(m, m.default_params().replace(J_l=5e-4), tol=1e-7).section_state()
+    cold = steady_state(m, p, tol=1e-7)
+    seen.clear()
+    warm = steady_state(m, p, tol=1e-7, start=start)
+    assert warm.periodic and warm.method == "newton", warm.method_note
+    assert "not contracting" in warm.method_note and "from the static equilibrium" in warm.method_note
+    assert len(seen) == 2 and len(seen[0].history) <= 6
+    rng = cold.summary()["max"] - cold.summary()["min"]
+    for key in ("min", "max", "mean"):
+        assert abs(warm.summary()[key] - cold.summary()[key]) < 1e-6 * rng, key
