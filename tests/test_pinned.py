@@ -72,8 +72,8 @@ def test_critical_values_are_pinned(critical, name):
 
 
 def test_critical_values_match_the_readme(critical):
-    # the five-digit figures README.md and docs/margins.md print (A there
-    # reads 1.1003e-3; the value is 1.100247e-3, which rounds to 1.1002e-3)
+    # the five-digit figures README.md and docs/margins.md print (the library
+    # default; `mgtool critical` at its --xtol 1e-4 puts D at 6.0221469e-3)
     readme = {"A": 1.1002e-3, "B": 2.2661e-3, "C": 8.7912e-3, "D": 6.0222e-3}
     for k, v in readme.items():
         assert abs(critical.values[k].value - v) <= 0.5e-7, k
