@@ -500,3 +500,30 @@ def test_section_cycles_counts_each_mesh_of_a_train():
     tp = m.train_period(p, p["Omega"])
     ss = train_steady_state(m, p)
     assert [section_cycles(ss.solution, j) for j in range(2)] == [tp.cycles["mesh1"], tp.cycles["mesh2"]] == [30, 23]
+
+
+# ------------------------------------------------------------------ orbit geometry
+def test_a_crossing_through_a_vertex_counts_once():
+    """A closed polyline whose vertical first segment crosses the other
+    strand exactly at that strand's vertex (0, 0): one crossing (segments
+    are half-open, [start, end); mutants: closed ends, counted twice; the
+    sweep's x overlap test strict, so touching boxes are missed: none)."""
+    from mgtool.orbit import self_intersections
+    x = np.array([0.0, 0.0, -1.0, -1.0, 0.0, 1.0, 1.0])
+    y = np.array([1.0, -1.0, -1.0, 0.0, 0.0, 0.0, 1.0])
+    pts = self_intersections(x, y)
+    np.testing.assert_allclose(pts, [[0.0, 0.0]], atol=1e-15)
+
+
+def test_closed_period_closes_a_period_that_does_not_start_at_zero():
+    """The gap is spread over ``t[0] .. t[-1]``: the end lands exactly on the
+    start and the start does not move (mutant: the fraction taken from
+    t = 0, which leaves a gap when t[0] > 0)."""
+    from mgtool.orbit import closed_period
+    t = np.linspace(5.0, 6.0, 11)
+    x = np.cos(2 * math.pi * t) + 1e-3 * (t - 5.0)
+    y = np.sin(2 * math.pi * t) - 2e-3 * (t - 5.0)
+    cx, cy = closed_period(t, x, y)
+    assert cx[0] == x[0] and cy[0] == y[0]
+    assert cx[-1] == pytest.approx(cx[0], abs=1e-15) and cy[-1] == pytest.approx(cy[0], abs=1e-15)
+    np.testing.assert_allclose(cx, np.cos(2 * math.pi * t), atol=1e-12)
