@@ -630,7 +630,7 @@ def invert_parameter(model, p: ParameterSet, target: float, mode: int = 2, param
     u_lo, u_hi = (math.log(lo), math.log(hi)) if logscale else (lo, hi)
 
     def freq(u):
-        return natural_frequency(model, p.replace(**{param: fwd(u)}), mode, k[0] if len(set(k)) == 1 else stiffness)
+        return natural_frequency(model, p.replace(**{param: fwd(u)}), mode, stiffness)
 
     us = np.linspace(u_lo, u_hi, max(int(points), 3))
     fs = np.array([freq(u) for u in us])

@@ -2,9 +2,13 @@
 
 Each test checks one behaviour against something worked out independently
 (a closed-form root, the secant formula written out here, an analytic
-system, a balance law) and names in its docstring the mutant it kills (a
-hand-made mutation audit of margins, search, tspdr, reduce, sweep, modal,
-spectrum and orbit; the table is in docs/testing.md, section 6)."""
+system, a balance law, a quadrature) and names in its docstring the mutant
+it kills.  The mutants come from a hand-made audit of margins, search,
+tspdr, reduce, sweep, modal, spectrum and orbit (about 150 single-line
+changes, each run against the test files that exercise its module); the
+ones listed here had passed every one of those files.  Where a test needs
+the critical-value driver, it runs on analytic margins in this process
+(``_InlineExecutor``), so it costs no steady state."""
 import math
 
 import numpy as np
@@ -527,3 +531,21 @@ def test_closed_period_closes_a_period_that_does_not_start_at_zero():
     assert cx[0] == x[0] and cy[0] == y[0]
     assert cx[-1] == pytest.approx(cx[0], abs=1e-15) and cy[-1] == pytest.approx(cy[0], abs=1e-15)
     np.testing.assert_allclose(cx, np.cos(2 * math.pi * t), atol=1e-12)
+
+
+def test_inversion_for_a_stiffness_law_parameter_moves_the_stiffness():
+    """Solving for ``k_min`` with the ``single`` level: the level follows
+    ``k_min`` at every trial value (it was frozen at the start value, so the
+    frequency never moved and every target was "out of reach").  The root
+    checked by a modal analysis at it, and by the same stiffness given as a
+    value in N/m."""
+    from mgtool.loading import load_model
+    from mgtool.modal import invert_parameter, modal_analysis, natural_frequency
+    m = load_model("paper_4dof")
+    p = m.default_params()
+    target = 1.05 * natural_frequency(m, p, 2, "single")
+    inv = invert_parameter(m, p, target, mode=2, param="k_min", stiffness="single", bounds=(5e7, 2e8))
+    q = p.replace(k_min=inv.value)
+    assert modal_analysis(m, q, "single").modes[1].frequency == pytest.approx(target, rel=1e-9)
+    assert natural_frequency(m, p, 2, inv.value) == pytest.approx(target, rel=1e-9)
+    assert p["k_min"] < inv.value < p["k_max"]
