@@ -549,3 +549,77 @@ def test_inversion_for_a_stiffness_law_parameter_moves_the_stiffness():
     assert modal_analysis(m, q, "single").modes[1].frequency == pytest.approx(target, rel=1e-9)
     assert natural_frequency(m, p, 2, inv.value) == pytest.approx(target, rel=1e-9)
     assert p["k_min"] < inv.value < p["k_max"]
+
+
+# ------------------------------------------------------------------ sweep: the stored values of a point
+def test_sweep_point_stores_each_quantity_under_its_name():
+    """One sweep point (``compute_point``, in this process) against the
+    direct calls at the same parameters and the balance law: mean force
+    T_l / r_b2 between min and max, the period multiple, Eq. (9) and the
+    lead time of each margin, the right/left counts, the spectrum's shares
+    (mutants: min/max, eta9/lead, right/left or the two shares swapped; the
+    period multiple off by one)."""
+    from mgtool.loading import load_model
+    from mgtool.margins import MarginAnalysis
+    from mgtool.simulate import SolverOptions
+    from mgtool.spectrum import classify, mesh_force_spectrum
+    from mgtool.sweep.point import compute_point
+    from mgtool.tspdr import evaluate
+    tol = 1e-7
+    rec = compute_point("paper_4dof", SolverOptions(), tol, {}, ("J_l",), (2e-3,), ("steady", "margins", "spectrum"), 0)
+    assert rec["status"] == "ok", rec["error"]
+    v = rec["values"]
+    an = MarginAnalysis(load_model("paper_4dof"))
+    p = an.model.default_params().replace(J_l=2e-3)
+    assert v["mesh_force_mean"] == pytest.approx(p["T_l"] / p["r_b2"], rel=1e-7)
+    assert v["mesh_force_min"] < v["mesh_force_mean"] < v["mesh_force_rms"] < v["mesh_force_max"]
+    ss = an.steady(p, tol=tol)
+    assert v["period_multiple"] == ss.k_periodic and v["period"] == pytest.approx(ss.period, rel=1e-12)
+    ev = evaluate(an, p, ss=ss)
+    for k in "ABCD":
+        assert v[f"eta9_{k}"] == pytest.approx(ev.signed[k], rel=1e-9, abs=1e-12), k
+        assert v[f"lead_{k}"] == pytest.approx(ev.lead[k], rel=1e-9, abs=1e-15), k
+    assert (v["intersections_right"], v["intersections_left"]) == ev.intersections
+    assert rec["strings"]["motion_mode"] == "R{}L{}".format(*ev.intersections)
+    c = classify(mesh_force_spectrum(an.model, ss))
+    assert v["dominant_share"] == pytest.approx(c["dominant_share"], rel=1e-9)
+    assert v["band_share"] == pytest.approx(c["band_share"], rel=1e-9)
+    assert c["band_share"] > c["dominant_share"]  # the swap is visible here
+
+
+def test_sweep_point_of_a_train_names_each_mesh_force():
+    """The two-stage reducer: ``mesh_force_mean`` is mesh1's static force
+    (T_l / r_b4) r_b3 / r_b2 and ``mesh_force_mean_mesh2`` is T_l / r_b4
+    (the balance through the intermediate shaft; mutant: every mesh's
+    values read from the first mesh)."""
+    from mgtool.loading import load_model
+    from mgtool.simulate import SolverOptions
+    from mgtool.sweep.point import compute_point
+    rec = compute_point("two_stage_reducer", SolverOptions(), 1e-7, {}, ("T_l",), (40.0,), ("steady",), 0)
+    assert rec["status"] == "ok", rec["error"]
+    p = load_model("two_stage_reducer").default_params().replace(T_l=40.0)
+    c = math.cos(p["alpha"]) / 2
+    r2, r3, r4 = p["z_2"] * p["module_1"] * c, p["z_3"] * p["module_2"] * c, p["z_4"] * p["module_2"] * c
+    assert rec["values"]["mesh_force_mean_mesh2"] == pytest.approx(40.0 / r4, rel=1e-7)
+    assert rec["values"]["mesh_force_mean"] == pytest.approx(40.0 / r4 * r3 / r2, rel=1e-7)
+
+
+@pytest.mark.parametrize("method", ["lhs", "random"])
+def test_sampled_columns_are_drawn_each_from_its_own_variable(method):
+    """Two linear ranges and a log one: each column spans its own range, and
+    the columns are not one draw rescaled (mutant: every linear column
+    from the first variable's draws); the Latin hypercube puts one point
+    in each of the n strata of every variable."""
+    from mgtool.sweep.grid import sample_points
+    n = 16
+    names, pts = sample_points({"a": (0.0, 1.0, False), "b": (10.0, 20.0, False), "c": (1e-4, 1e-2, True)},
+                               n, method, seed=3)
+    X = np.array(pts)
+    u = np.column_stack([X[:, 0], (X[:, 1] - 10.0) / 10.0, np.log(X[:, 2] / 1e-4) / np.log(100.0)])
+    assert names == ("a", "b", "c") and np.all((u >= 0) & (u < 1))
+    for i in range(3):
+        for j in range(i + 1, 3):
+            assert np.max(np.abs(u[:, i] - u[:, j])) > 0.1, (method, i, j)
+    if method == "lhs":
+        for j in range(3):
+            assert sorted(np.floor(u[:, j] * n).astype(int)) == list(range(n)), j
