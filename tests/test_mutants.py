@@ -492,18 +492,47 @@ def test_order_spectrum_lines_and_orders():
     assert got[0]["label"] == "1 f_mesh1" and got[1]["label"] == "5 f_mesh2"
 
 
-def test_section_cycles_counts_each_mesh_of_a_train():
+@pytest.fixture(scope="module")
+def reducer_train():
+    """The two-stage reducer (motor at prescribed speed) and its steady
+    state over one train period."""
+    from mgtool.loading import load_model
+    from mgtool.train import train_steady_state
+    m = load_model("two_stage_reducer", drive="speed")
+    return m, train_steady_state(m, m.default_params())
+
+
+def _reducer_static_forces(p):
+    """Static mesh forces (N) of the rigid two-stage train: T_l / r_b4 at
+    mesh2, times r_b3 / r_b2 at mesh1 (the intermediate shaft's balance)."""
+    c = math.cos(p["alpha"]) / 2
+    r2, r3, r4 = p["z_2"] * p["module_1"] * c, p["z_3"] * p["module_2"] * c, p["z_4"] * p["module_2"] * c
+    return {"mesh1": p["T_l"] / r4 * r3 / r2, "mesh2": p["T_l"] / r4}
+
+
+def test_section_cycles_counts_each_mesh_of_a_train(reducer_train):
     """Over one train period of the two-stage reducer mesh1 passes 30 teeth
     and mesh2 23 (the counts test_multistage finds by brute force; mutant:
     mesh j's tooth index read from column j of the discrete state, not ND j)."""
-    from mgtool.loading import load_model
     from mgtool.spectrum import section_cycles
-    from mgtool.train import train_steady_state
-    m = load_model("two_stage_reducer", drive="speed")
+    m, ss = reducer_train
     p = m.default_params()
     tp = m.train_period(p, p["Omega"])
-    ss = train_steady_state(m, p)
     assert [section_cycles(ss.solution, j) for j in range(2)] == [tp.cycles["mesh1"], tp.cycles["mesh2"]] == [30, 23]
+
+
+def test_mesh_force_spectrum_of_the_second_mesh(reducer_train, monkeypatch):
+    """``mesh_force_spectrum(..., mesh=j)`` is mesh j's force: its mean is
+    that mesh's static force (mutant: always the first mesh's force).  The
+    re-integration on a finer grid is skipped (``refine`` returns the
+    solution): the mean needs no fine grid."""
+    from mgtool import spectrum
+    m, ss = reducer_train
+    monkeypatch.setattr(spectrum, "refine", lambda model, ss, grid_points=0: ss.solution)
+    F = _reducer_static_forces(m.default_params())
+    sp = spectrum.mesh_force_spectrum(m, ss, n_harmonics=4, points_per_period=16, mesh=1)
+    assert sp.mean == pytest.approx(F["mesh2"], rel=1e-8)
+    assert abs(F["mesh1"] / F["mesh2"] - 1) > 0.01  # the two means differ
 
 
 # ------------------------------------------------------------------ orbit geometry
@@ -597,11 +626,9 @@ def test_sweep_point_of_a_train_names_each_mesh_force():
     from mgtool.sweep.point import compute_point
     rec = compute_point("two_stage_reducer", SolverOptions(), 1e-7, {}, ("T_l",), (40.0,), ("steady",), 0)
     assert rec["status"] == "ok", rec["error"]
-    p = load_model("two_stage_reducer").default_params().replace(T_l=40.0)
-    c = math.cos(p["alpha"]) / 2
-    r2, r3, r4 = p["z_2"] * p["module_1"] * c, p["z_3"] * p["module_2"] * c, p["z_4"] * p["module_2"] * c
-    assert rec["values"]["mesh_force_mean_mesh2"] == pytest.approx(40.0 / r4, rel=1e-7)
-    assert rec["values"]["mesh_force_mean"] == pytest.approx(40.0 / r4 * r3 / r2, rel=1e-7)
+    F = _reducer_static_forces(load_model("two_stage_reducer").default_params().replace(T_l=40.0))
+    assert rec["values"]["mesh_force_mean_mesh2"] == pytest.approx(F["mesh2"], rel=1e-7)
+    assert rec["values"]["mesh_force_mean"] == pytest.approx(F["mesh1"], rel=1e-7)
 
 
 @pytest.mark.parametrize("method", ["lhs", "random"])
@@ -623,3 +650,43 @@ def test_sampled_columns_are_drawn_each_from_its_own_variable(method):
     if method == "lhs":
         for j in range(3):
             assert sorted(np.floor(u[:, j] * n).astype(int)) == list(range(n)), j
+
+
+def test_point_list_dataset_has_each_coordinate_of_its_own_column():
+    """A study given as a list of points: coordinate ``T_l`` along
+    ``point`` holds the T_l column (mutant: every coordinate from the first
+    column), and a point's record lands at its own index."""
+    pytest.importorskip("xarray")
+    from mgtool.sweep import Study
+    from mgtool.sweep.store import assemble
+    st = Study("paper_4dof", {}, (), ("J_l", "T_l"), ((3e-4, 16.0), (2e-3, 24.0), (7.5e-3, 20.0)), ("steady",))
+    rec = {"index": 1, "status": "ok", "error": "", "values": {"mesh_force_mean": 123.0}, "strings": {},
+           "wall_time": 0.5}
+    ds = assemble(st, {1: rec}, {})
+    np.testing.assert_array_equal(ds["J_l"].values, [3e-4, 2e-3, 7.5e-3])
+    np.testing.assert_array_equal(ds["T_l"].values, [16.0, 24.0, 20.0])
+    assert list(ds["status"].values) == ["pending", "ok", "pending"]
+    assert ds["mesh_force_mean"].values[1] == 123.0 and np.isnan(ds["mesh_force_mean"].values[[0, 2]]).all()
+
+
+def test_warm_runs_never_start_from_another_line_or_block():
+    """A resumed study: the first missing point of a grid line, or of a
+    block of WARM_RUN points, starts cold even when the point before it in
+    C order is done (mutant: the block test dropped, so it would start from
+    the end of the previous line, another T_l, or from another block,
+    and the values would depend on what was done before)."""
+    from mgtool.sweep import Study, parse_axis
+    from mgtool.sweep.point import WARM_RUN, warm_runs
+    grid = Study("paper_4dof", {}, (parse_axis("T_l=16,24"), parse_axis("J_l=3e-4,2e-3,7.5e-3")))
+    done = {i: {"warm": {"twist": [float(i)]}} for i in range(3)}  # line T_l = 16 done
+    assert warm_runs(grid, [3, 4, 5], done) == [([3, 4, 5], None)]
+    assert warm_runs(grid, [4, 5], {**done, 3: {"warm": "w3"}}) == [([4, 5], "w3")]
+    n = WARM_RUN + 4
+    line = Study("paper_4dof", {}, (parse_axis(f"J_l=geom:1e-4:1e-2:{n}"),))
+    before = {i: {"warm": f"w{i}"} for i in range(WARM_RUN)}  # the first block done
+    assert warm_runs(line, list(range(WARM_RUN, n)), before) == [(list(range(WARM_RUN, n)), None)]
+    # blocks are counted from the start of each line (mutant: from the start of the grid)
+    two = Study("paper_4dof", {}, (parse_axis("T_l=16,24"), parse_axis(f"J_l=geom:1e-4:1e-2:{n}")))
+    runs = [r for r, _ in warm_runs(two, list(range(2 * n)), {})]
+    assert runs == [list(range(0, WARM_RUN)), list(range(WARM_RUN, n)),
+                    list(range(n, n + WARM_RUN)), list(range(n + WARM_RUN, 2 * n))]
