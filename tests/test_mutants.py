@@ -472,8 +472,8 @@ def _order_spectrum_of_lines(peaks):
     amp = np.zeros(n + 1)
     for line, a in peaks.items():
         amp[line] = a
-    return OrderSpectrum("mesh2", span, 1, {"mesh1": 30, "mesh2": 23},
-                         {"input_shaft": Fraction(3, 2), "intermediate_shaft": Fraction(1), "output_shaft": Fraction(1, 2)},
+    shafts = {"input_shaft": Fraction(3, 2), "intermediate_shaft": Fraction(1), "output_shaft": Fraction(1, 2)}
+    return OrderSpectrum("mesh2", span, 1, {"mesh1": 30, "mesh2": 23}, shafts,
                          np.arange(n + 1) / span, amp, np.zeros(n + 1), np.zeros(4), np.zeros(4))
 
 
