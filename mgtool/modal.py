@@ -545,7 +545,8 @@ class Inversion:
     frequency : float
         Undamped frequency (Hz) of the mode at ``value`` (check of the root).
     target, mode, stiffness, bounds
-        The request; ``stiffness`` the value used (N/m, first mesh).
+        The request; ``stiffness`` the value used at ``value`` (N/m, first
+        mesh: it moves with a parameter of the stiffness law).
     """
     param: str
     value: float
@@ -654,7 +655,8 @@ def invert_parameter(model, p: ParameterSet, target: float, mode: int = 2, param
     u0 = math.log(p[param]) if logscale and p[param] > 0 else p[param]
     best = min(roots, key=lambda u: abs(u - u0))
     vals = tuple(fwd(u) for u in roots)
-    return Inversion(param, fwd(best), vals, freq(best), float(target), int(mode), float(k[0]), (lo, hi))
+    k_root = mesh_stiffness(model, p.replace(**{param: fwd(best)}), stiffness)  # the law may hold param
+    return Inversion(param, fwd(best), vals, freq(best), float(target), int(mode), float(k_root[0]), (lo, hi))
 
 
 # ------------------------------------------------------------------ plot

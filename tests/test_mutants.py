@@ -578,6 +578,8 @@ def test_inversion_for_a_stiffness_law_parameter_moves_the_stiffness():
     assert modal_analysis(m, q, "single").modes[1].frequency == pytest.approx(target, rel=1e-9)
     assert natural_frequency(m, p, 2, inv.value) == pytest.approx(target, rel=1e-9)
     assert p["k_min"] < inv.value < p["k_max"]
+    # the stiffness reported is the one at the root (the single level is k_min)
+    assert inv.stiffness == pytest.approx(inv.value, rel=1e-12)
 
 
 # ------------------------------------------------------------------ sweep: the stored values of a point
