@@ -687,6 +687,7 @@ class _NewtonResult:
     converged: bool
     reason: str
     predicted: bool = False  # y is a last step taken unevaluated (the analysis measures it)
+    orbit_matrix: bool = False  # B built along an orbit near the fixed point (its multipliers trusted)
 
     @property
     def steps(self) -> int:
@@ -712,6 +713,13 @@ WARM_RTOL = 1e-8
 #: residuals above 1e-4), the map's residual falls about as its square times
 #: 10-40 at tooth separation, and a map's error is ~5 rtol
 FIRST_CONTRACTION, NONLINEAR, MAP_ERROR = 1e-3, 40.0, 5.0
+#: a Newton matrix built along an orbit whose residual is below this gives
+#: the multipliers that decide whether the fixed point attracts; otherwise
+#: (the linearised phases with Broyden updates) the converged orbit's own
+#: matrix is built for them: Broyden's matrix is right along its steps only
+#: (parametric_duffing at Omega = 4530: |mu| 0.942 from it, 1.023 in truth;
+#: at 4655: 1.072 against 0.976)
+NEAR_ORBIT = 1e-3
 
 
 #: the tolerance of the maps that decide convergence: their error (~5 rtol)
@@ -776,8 +784,10 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
     # start only where a mesh changes contact (along the first orbit from the
     # static equilibrium the linearised phases do better otherwise)
     contact = smap.changes_contact(p, w)
+    near = False  # B built along an orbit within NEAR_ORBIT of the fixed point
     if not rebuild_first or contact:
         B = smap.jacobian(p, w, coords) - np.eye(len(y))
+        near = err < NEAR_ORBIT
     hist.append(err)
     rebuilt = False
     exact = rt <= er  # the last evaluation at the deciding tolerance
@@ -787,7 +797,8 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
         # (a sweep at tol 1e-7 from a predicted start: a map saved on ~30 % of
         # its points); if not, the analysis's chord steps finish it
         try:
-            return _NewtonResult(y + np.linalg.solve(B, -r), B, first, hist, True, "converged (predicted)", True)
+            return _NewtonResult(y + np.linalg.solve(B, -r), B, first, hist, True, "converged (predicted)", True,
+                                 near)
         except np.linalg.LinAlgError:
             pass
     while (err >= tol or not exact) and len(hist) <= max_iter:
@@ -809,7 +820,7 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
         if exact and len(hist) >= 2 and err * ratio < 0.3 * tol:
             # the last contraction predicts a residual far below tol after this
             # step: take it unevaluated; the event-located check measures it
-            return _NewtonResult(y + dy, B, err * ratio, hist, True, "converged (predicted)", True)
+            return _NewtonResult(y + dy, B, err * ratio, hist, True, "converged (predicted)", True, near)
         # loose only on a measured contraction (a guessed one can be far off:
         # a residual measured no better than the map's error spoils the step)
         rt = _map_rtol(err * ratio, er) if len(hist) >= 2 else er
@@ -817,6 +828,15 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
         for _ in range(5):
             try:
                 r2, err2 = measure(y + lam * dy, rt)
+                if rt > er and err2 < 100 * MAP_ERROR * rt:
+                    # far below the residual the tolerance was chosen for: the
+                    # loose map's error (~5 rtol) is more than 1 % of what it
+                    # measured; measured again as this residual needs (a noisy
+                    # one spoils the step and the Broyden update: on
+                    # parametric_duffing at Omega = 4400 Newton went from 1e-4
+                    # back to 6e-4 and gave up)
+                    rt = _map_rtol(err2, er)
+                    r2, err2 = measure(y + lam * dy, rt)
             except SolverError:
                 lam *= 0.5
                 continue
@@ -842,6 +862,7 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
             # contraction is poor (the linearised phases miss what it does)
             B = smap.jacobian(p, w, coords) - np.eye(len(y))
             rebuilt = True
+            near = err < NEAR_ORBIT
         if exact and len(hist) >= 4 and err > 0.5 * hist[-2] and err < 100 * tol and err > tol:
             # no longer contracting just above tol: the accuracy floor of the map
             return _NewtonResult(y, B, err, hist, False, f"stalled at {err:.2e} (accuracy floor)")
@@ -854,7 +875,8 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
                                  f"not contracting (residual {err:.2e} after {len(hist) - 1} steps, "
                                  f"best {min(hist):.2e})")
     ok = err < tol and exact
-    return _NewtonResult(y, B, err, hist, ok, "converged" if ok else f"not converged after {max_iter} steps")
+    return _NewtonResult(y, B, err, hist, ok, "converged" if ok else f"not converged after {max_iter} steps",
+                         False, near)
 
 
 # ------------------------------------------------------------------ driver
@@ -975,6 +997,10 @@ def steady_state(model, p: ParameterSet, options: SolverOptions = SolverOptions(
                 linearised_jacobian(model, p, w, coords, ncyc)
             nres = _newton(smap, p, w, coords, y0, J0, tol, max_newton, options, rebuild_first=J_try is None)
             runs = smap.calls
+            if nres.converged and not nres.orbit_matrix:
+                # the multipliers from the converged orbit's own matrix (its last
+                # evaluation), not from Broyden's
+                nres.B = smap.jacobian(p, w, coords) - np.eye(len(y0))
             mu = np.linalg.eigvals(nres.B + np.eye(len(y0)))
             rho = float(np.max(np.abs(mu))) if mu.size else 0.0
             origin = "the given start state" if warm else "the static equilibrium"
@@ -994,11 +1020,15 @@ def steady_state(model, p: ParameterSet, options: SolverOptions = SolverOptions(
                                    smap)
                 note = "Newton's fixed point did not pass the event-located check"
             elif nres.converged:
+                # the run-in starts from this try's start, not from the fixed
+                # point: a run-in started on an orbit that repels passes its
+                # test before it leaves (parametric_duffing at Omega = 4500,
+                # |mu| = 1.016: "period 1 after 5 sections"; a gear_rattle_1dof
+                # case wandered 3,000 sections from one, 15 s)
                 note = (f"Newton's fixed point does not attract (estimated multiplier |mu| = {rho:.4f} >= 1)")
-                x0 = coords.to_state(nres.y, w)
             else:
                 note = f"Newton {nres.reason}"
-                if np.all(np.isfinite(nres.y)) and nres.err < 1e-2:
+                if np.all(np.isfinite(nres.y)) and nres.err < 1e-2 and rho < 1.0:
                     x0 = coords.to_state(nres.y, w)
             notes.append(note)
         note = "; ".join(f"from {'the given start state' if i == 0 and start is not None else 'the static equilibrium'}: "

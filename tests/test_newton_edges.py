@@ -197,3 +197,50 @@ def test_a_far_warm_start_gives_up_early_and_starts_again_cold(monkeypatch):
     rng = cold.summary()["max"] - cold.summary()["min"]
     for key in ("min", "max", "mean"):
         assert abs(warm.summary()[key] - cold.summary()[key]) < 1e-6 * rng, key
+
+
+@pytest.mark.parametrize("Omega", [4400.0, 4800.0])
+def test_a_loose_map_far_below_its_prediction_is_measured_again(Omega):
+    """parametric_duffing near its principal parametric resonance (|mu| ~
+    0.96): the orbit Jacobian's step lands at ~5e-4, far below the residual
+    its loose map tolerance was chosen for; measured at that tolerance the
+    residual was half noise, the next step went back up and Newton gave up
+    (the run-in then called the motion not periodic). Now it is measured
+    again: periodic by Newton, at the orbit shooting with sensitivities
+    finds (mgtool.periodic, independent of the section map)."""
+    from mgtool.periodic import PeriodicSolver
+    m = load_model("parametric_duffing")
+    p = m.params(Omega=Omega)
+    ss = steady_state(m, p)
+    assert ss.periodic and ss.method == "newton", ss.method_note
+    ps = PeriodicSolver(m)
+    orb = ps.shoot(p)
+    y = ps.to_section(p, ss.section_state().state(m, m.ratios(p), orb.w_ref), orb.w_ref)
+    scale = np.maximum(np.abs(orb.y), 1e-12)
+    assert np.max(np.abs(y - orb.y) / scale) < 1e-6
+
+
+@pytest.mark.parametrize("Omega, attracts", [(4530.0, False), (4655.2, True)])
+def test_whether_the_fixed_point_attracts_is_decided_on_its_orbit_matrix(Omega, attracts):
+    """parametric_duffing past its period-doubling: the period-1 orbit's
+    multipliers from shooting with sensitivities (mgtool.periodic) are
+    -1.023 at Omega = 4530 (repels) and -0.976 at 4655.2 (attracts). Broyden's
+    matrix said 0.942 and 1.072, so the repelling orbit was reported as the
+    steady state and the attracting one went to the run-in (not periodic).
+    Now the converged orbit's own matrix decides: the multipliers agree to
+    1e-3 with shooting, the repelling orbit hands over to the run-in from
+    the static equilibrium, which finds the period-2 motion."""
+    from mgtool.periodic import PeriodicSolver
+    m = load_model("parametric_duffing")
+    p = m.params(Omega=Omega)
+    exact = np.max(np.abs(PeriodicSolver(m).shoot(p).floquet.multipliers))
+    assert (exact < 1) == attracts
+    ss = steady_state(m, p, tol=1e-7)
+    assert ss.periodic, ss.method_note
+    if attracts:
+        assert ss.method == "newton" and ss.k_periodic == 1
+        assert abs(np.max(np.abs(ss.multipliers)) - exact) < 1e-3
+    else:
+        assert ss.method == "run_in" and ss.k_periodic == 2, ss.method_note
+        est = float(ss.method_note.split("|mu| = ")[1].split()[0])  # the note's estimate
+        assert abs(est - exact) < 1e-3
