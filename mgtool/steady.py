@@ -720,6 +720,8 @@ FIRST_CONTRACTION, NONLINEAR, MAP_ERROR = 1e-3, 40.0, 5.0
 #: (parametric_duffing at Omega = 4530: |mu| 0.942 from it, 1.023 in truth;
 #: at 4655: 1.072 against 0.976)
 NEAR_ORBIT = 1e-3
+#: a warm start whose first residual is above this is not used
+WARM_FAR = 0.3
 
 
 #: the tolerance of the maps that decide convergence: their error (~5 rtol)
@@ -777,6 +779,14 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
         r, err = measure(y, rt)
     except SolverError as e:
         return _NewtonResult(y, B, math.inf, hist, False, f"the first map evaluation failed ({e})")
+    if not rebuild_first and err > WARM_FAR:
+        # a neighbour's start no closer than the static equilibrium (whose
+        # residual is ~0.3-0.9): its Newton path can wander to another motion
+        # (gear_rattle_1dof, c_m = 20, Omega = 641 from 583: 11 steps to an
+        # orbit of +-19 kN where the cold start finds one of 1.3-6 N); the
+        # caller starts again from the static equilibrium
+        return _NewtonResult(y, B, err, [err], False,
+                             f"not used: the start's residual {err:.2e} is above {WARM_FAR:g}")
     # the first orbit's own matrix (its mode runs and flank saltations): for a
     # warm start always (measured on the 400-point sweep with the secant
     # predictor: 1095 -> 976 map evaluations; the orbit's matrix contracts

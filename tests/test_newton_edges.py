@@ -185,6 +185,7 @@ def test_a_far_warm_start_gives_up_early_and_starts_again_cold(monkeypatch):
     seen = []
     orig = st._newton
     monkeypatch.setattr(st, "_newton", lambda *a, **k: seen.append(orig(*a, **k)) or seen[-1])
+    monkeypatch.setattr(st, "WARM_FAR", 10.0)  # the start is used (its residual is ~0.35)
     m = load_model("paper_4dof")
     p = m.default_params().replace(J_l=2e-2)
     start = steady_state(m, m.default_params().replace(J_l=5e-4), tol=1e-7).section_state()
@@ -244,3 +245,21 @@ def test_whether_the_fixed_point_attracts_is_decided_on_its_orbit_matrix(Omega, 
         assert ss.method == "run_in" and ss.k_periodic == 2, ss.method_note
         est = float(ss.method_note.split("|mu| = ")[1].split()[0])  # the note's estimate
         assert abs(est - exact) < 1e-3
+
+
+def test_a_warm_start_no_closer_than_the_static_equilibrium_is_not_used():
+    """gear_rattle_1dof with little damping (c_m = 20) at Omega = 640.7 rad/s
+    from the orbit at 582.5 (10 % below): the start's residual is 0.94, no
+    better than the static equilibrium's; from it Newton wandered 11 steps
+    to a coexisting orbit of +-19 kN (the cold start: 1.3-6 N). The start is
+    not used: the result is the cold one, whatever the neighbour."""
+    m = load_model("gear_rattle_1dof")
+    p = m.params(T_drag=0.2, c_m=20.0, Omega=640.7)
+    nb = steady_state(m, m.params(T_drag=0.2, c_m=20.0, Omega=640.7 / 1.1))
+    warm = steady_state(m, p, start=nb.section_state())
+    cold = steady_state(m, p)
+    assert warm.periodic and "not used: the start's residual" in warm.method_note, warm.method_note
+    a, b = warm.summary(), cold.summary()
+    for key in ("min", "max", "mean"):
+        assert a[key] == pytest.approx(b[key], rel=1e-9, abs=1e-9 * (b["max"] - b["min"])), key
+    assert abs(a["mean"] - 0.2 / p["r_b2"]) < 1e-6 * a["mean"]  # the drag balance
