@@ -713,13 +713,14 @@ WARM_RTOL = 1e-8
 #: residuals above 1e-4), the map's residual falls about as its square times
 #: 10-40 at tooth separation, and a map's error is ~5 rtol
 FIRST_CONTRACTION, NONLINEAR, MAP_ERROR = 1e-3, 40.0, 5.0
-#: a Newton matrix built along an orbit whose residual is below this gives
-#: the multipliers that decide whether the fixed point attracts; otherwise
-#: (the linearised phases with Broyden updates) the converged orbit's own
-#: matrix is built for them: Broyden's matrix is right along its steps only
-#: (parametric_duffing at Omega = 4530: |mu| 0.942 from it, 1.023 in truth;
-#: at 4655: 1.072 against 0.976)
-NEAR_ORBIT = 1e-3
+#: a Newton matrix built along an orbit whose residual is below NEAR_ORBIT
+#: gives the multipliers that decide whether the fixed point attracts, unless
+#: its largest is within CLEAR_MU of 1; otherwise (the linearised phases with
+#: Broyden updates, a far orbit's matrix, or a close call) the converged
+#: orbit's own matrix is built for them: Broyden's matrix is right along its
+#: steps only (parametric_duffing at Omega = 4530: |mu| 0.942 from it, 1.023
+#: in truth; at 4655: 1.072 against 0.976)
+NEAR_ORBIT, CLEAR_MU = 1e-2, 0.05
 #: a warm start whose first residual is above this is not used
 WARM_FAR = 0.3
 
@@ -1007,12 +1008,14 @@ def steady_state(model, p: ParameterSet, options: SolverOptions = SolverOptions(
                 linearised_jacobian(model, p, w, coords, ncyc)
             nres = _newton(smap, p, w, coords, y0, J0, tol, max_newton, options, rebuild_first=J_try is None)
             runs = smap.calls
-            if nres.converged and not nres.orbit_matrix:
+            mu = np.linalg.eigvals(nres.B + np.eye(len(y0)))
+            rho = float(np.max(np.abs(mu))) if mu.size else 0.0
+            if nres.converged and (not nres.orbit_matrix or abs(rho - 1) < CLEAR_MU):
                 # the multipliers from the converged orbit's own matrix (its last
                 # evaluation), not from Broyden's
                 nres.B = smap.jacobian(p, w, coords) - np.eye(len(y0))
-            mu = np.linalg.eigvals(nres.B + np.eye(len(y0)))
-            rho = float(np.max(np.abs(mu))) if mu.size else 0.0
+                mu = np.linalg.eigvals(nres.B + np.eye(len(y0)))
+                rho = float(np.max(np.abs(mu))) if mu.size else 0.0
             origin = "the given start state" if warm else "the static equilibrium"
             if nres.converged and rho < 1.0:
                 res = _analyse(model, p, w, sim, coords, nres.y, ncyc, analyse_periods, tol, options, nres)
