@@ -320,3 +320,18 @@ def test_floquet_on_a_model_shooting_cannot_handle_is_refused_before_work(tmp_pa
                  "--out", str(out)]) == 2
     assert "--compute floquet" in _one_line_error(capsys)
     assert not out.exists()
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["--grid", "J_l=geom:1e-4:1e-3:3", "--grid", "J_l=lin:1e-4:1e-3:3"], "J_l varied twice: give each one --grid"),
+    (["--sample", "sobol:10", "--vary", "J_l=1e-4:1e-3"], "--sample sobol:10: method 'sobol' unknown"),
+    (["--sample", "lhs:10", "--vary", "J_l=1e-4:1e-3", "--vary", "J_l=1e-4:2e-3"], "--vary gives J_l more than once"),
+])
+def test_a_parameter_given_twice_or_an_unknown_sampler_is_named_with_its_option(tmp_path, capsys, argv, needle):
+    """Each refused before any work with one line naming the option (a second
+    --vary range of the same parameter was taken silently, the last one
+    winning); nothing is written."""
+    out = tmp_path / "s.nc"
+    assert main(["sweep", *argv, "--out", str(out), "--no-progress", "--workers", "1"]) == 2
+    assert needle in _one_line_error(capsys)
+    assert not out.exists() and not parts_dir(out).exists()

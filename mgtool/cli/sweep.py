@@ -47,7 +47,13 @@ def cmd_sweep(args):
             seed = int(parts[2]) if len(parts) > 2 else args.seed
         except (IndexError, ValueError):
             raise ParameterError(f"--sample expects METHOD:N[:SEED] (METHOD lhs or random), got {args.sample!r}") from None
-        ranges = dict(parse_range(v) for v in args.vary)
+        if method not in ("lhs", "random"):
+            raise ParameterError(f"--sample {args.sample}: method {method!r} unknown; use lhs or random")
+        pairs = [parse_range(v) for v in args.vary]
+        twice = sorted({k for k, _ in pairs if [q for q, _ in pairs].count(k) > 1})
+        if twice:
+            raise ParameterError(f"--vary gives {', '.join(twice)} more than once; give each parameter one range")
+        ranges = dict(pairs)
         names, pts = sample_points(ranges, n, method, seed)
         points = tuple(pts)
         sampling = {"method": method, "n": n, "seed": seed,

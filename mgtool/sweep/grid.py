@@ -284,7 +284,9 @@ def validate(study: Study):
                              "not both and not neither")
     varied = study.varied
     if len(set(varied)) != len(varied):
-        raise ParameterError(f"parameter(s) varied twice: {sorted({v for v in varied if varied.count(v) > 1})}")
+        twice = sorted({v for v in varied if varied.count(v) > 1})
+        raise ParameterError(f"parameter(s) {', '.join(twice)} varied twice: give each one --grid axis "
+                             f"(or one --points column)")
     both = sorted(set(varied) & set(study.base))
     if both:
         raise ParameterError(f"parameter(s) {', '.join(both)} both varied and set (--set/--params): the study "
