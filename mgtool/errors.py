@@ -62,3 +62,9 @@ def describe_signal(signum: int) -> str:
     """``interrupted (Ctrl-C)`` or ``terminated (SIGTERM)``: how a signal is named in messages."""
     import signal
     return "interrupted (Ctrl-C)" if signum == signal.SIGINT else f"terminated ({signal.Signals(signum).name})"
+
+
+def repeated(items) -> list:
+    """The items given more than once, sorted (for the messages that refuse them)."""
+    items = list(items)
+    return sorted({v for v in items if items.count(v) > 1})

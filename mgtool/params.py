@@ -41,7 +41,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Callable, Iterable, Iterator, Mapping, Sequence
 
-from .errors import ModelError, ParameterError
+from .errors import ModelError, ParameterError, repeated
 
 __all__ = ["Parameter", "Constraint", "ParameterTable", "ParameterSet", "less_equal", "derive",
            "as_params", "parse_assignments", "parse_quantity", "closest"]
@@ -311,7 +311,7 @@ class ParameterTable(tuple):
             if not isinstance(s, Parameter):
                 raise ModelError(f"a parameter table holds Parameter objects, got {s!r}")
         names = [s.name for s in params]
-        dup = sorted({n for n in names if names.count(n) > 1})
+        dup = repeated(names)
         if dup:
             raise ModelError(f"parameter table: duplicate parameter names {', '.join(dup)}")
         self = super().__new__(cls, params)

@@ -550,9 +550,10 @@ def _ramp_terms(P, Q):
     ``expm([[P, Q, 0], [0, P, I], [0, 0, P]])`` (Van Loan 1978) give the
     integrals with weights ``u`` and 1.  (A Magnus series instead needs
     ``|A h| < pi``: the paper model's fast damped modes have ~200.)"""
-    E = _expm_batch(P)
     k, n, _ = P.shape
     big = np.max(np.abs(Q), axis=(1, 2)) > RAMP_CHANGE * np.max(np.abs(P), axis=(1, 2))
+    E = np.empty_like(P)
+    E[~big] = _expm_batch(P[~big])  # the ramps' expm(P) is the block exponential's (1, 1) block
     r = np.flatnonzero(big)
     if r.size:
         Z = np.zeros((r.size, 3 * n, 3 * n))

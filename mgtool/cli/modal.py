@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 
-from ..errors import MgtoolError, OperatingPointError, ParameterError
+from ..errors import MgtoolError, OperatingPointError, ParameterError, repeated
 from .common import int_at_least, positive_float, register
 
 #: largest constant mesh stiffness of ``modal --stiffness VALUE``, relative
@@ -139,7 +139,7 @@ def cmd_modal(args):
         levels = [v.strip() for v in args.stiffness_grid.split(",") if v.strip()]
         if not levels:
             raise ParameterError(f"--stiffness-grid {args.stiffness_grid!r}: give levels such as single,double")
-        twice = sorted({v for v in levels if levels.count(v) > 1})
+        twice = repeated(levels)
         if twice:
             raise ParameterError(f"--stiffness-grid {args.stiffness_grid!r}: {', '.join(twice)} given more than "
                                  f"once (the combinations would repeat); give each level once")

@@ -1,7 +1,7 @@
 """``mgtool sweep``: parameter studies over grids or samples (docs/sweep.md)."""
 from __future__ import annotations
 
-from ..errors import ParameterError
+from ..errors import ParameterError, repeated
 from .common import int_at_least, nonnegative_float, positive_float, register, solver_options
 
 SUMMARY_UNITS = {
@@ -19,6 +19,7 @@ def cmd_sweep(args):
     from ..report import write_json
     from ..sweep import Study, parse_axis, parse_range, plot_quantity, plot_regime_map, read_points, \
         run_sweep, sample_points
+    from ..sweep.grid import SAMPLERS
     model = load_model(args.model)
     base = {}
     if args.params:
@@ -47,10 +48,10 @@ def cmd_sweep(args):
             seed = int(parts[2]) if len(parts) > 2 else args.seed
         except (IndexError, ValueError):
             raise ParameterError(f"--sample expects METHOD:N[:SEED] (METHOD lhs or random), got {args.sample!r}") from None
-        if method not in ("lhs", "random"):
-            raise ParameterError(f"--sample {args.sample}: method {method!r} unknown; use lhs or random")
+        if method not in SAMPLERS:
+            raise ParameterError(f"--sample {args.sample}: method {method!r} unknown; use {' or '.join(SAMPLERS)}")
         pairs = [parse_range(v) for v in args.vary]
-        twice = sorted({k for k, _ in pairs if [q for q, _ in pairs].count(k) > 1})
+        twice = repeated(k for k, _ in pairs)
         if twice:
             raise ParameterError(f"--vary gives {', '.join(twice)} more than once; give each parameter one range")
         ranges = dict(pairs)

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import math
 
-from ..errors import Interrupted, MgtoolError, ParameterError
+from ..errors import Interrupted, MgtoolError, ParameterError, repeated
 from .common import _common, _setup, int_at_least, parse_pair, positive_float, register
 from .common import unit_interval as _unit_interval
 
@@ -174,7 +174,7 @@ def _margin_names(text: str, config) -> tuple:
     bad = [n for n in names if n not in config.points]
     if bad:
         raise ParameterError(f"--margins {text!r}: unknown margin(s) {', '.join(bad)}; allowed: {allowed}")
-    twice = sorted({n for n in names if names.count(n) > 1})
+    twice = repeated(names)
     if twice:
         raise ParameterError(f"--margins {text!r}: {', '.join(twice)} given more than once; give each margin once")
     return tuple(names)

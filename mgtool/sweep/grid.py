@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import MgtoolError, ModelError, ParameterError
+from ..errors import MgtoolError, ModelError, ParameterError, repeated
 from ..simulate import SolverOptions
 
 #: the quantities a study can compute (``--compute``)
@@ -150,6 +150,10 @@ def read_points(path: str | Path) -> tuple[tuple[str, ...], list[tuple[float, ..
     return names, pts
 
 
+#: the sampling methods of :func:`sample_points`
+SAMPLERS = ("lhs", "random")
+
+
 def sample_points(ranges: dict, n: int, method: str = "lhs", seed: int = 0):
     """Monte-Carlo points: ``ranges`` maps a name to ``(lo, hi, log)``.
 
@@ -157,8 +161,8 @@ def sample_points(ranges: dict, n: int, method: str = "lhs", seed: int = 0):
     LatinHypercube`) or ``"random"`` (independent uniform draws); ``log``
     draws uniformly in ``ln`` of the value.  Reproducible from ``seed``.
     """
-    if method not in ("lhs", "random"):
-        raise ParameterError(f"sampling method {method!r} unknown; use lhs or random")
+    if method not in SAMPLERS:
+        raise ParameterError(f"sampling method {method!r} unknown; use {' or '.join(SAMPLERS)}")
     if not ranges:
         raise ParameterError("sampling needs at least one --vary NAME=LO:HI range")
     if int(n) != n or n < 1:
@@ -284,7 +288,7 @@ def validate(study: Study):
                              "not both and not neither")
     varied = study.varied
     if len(set(varied)) != len(varied):
-        twice = sorted({v for v in varied if varied.count(v) > 1})
+        twice = repeated(varied)
         raise ParameterError(f"parameter(s) {', '.join(twice)} varied twice: give each one --grid axis "
                              f"(or one --points column)")
     both = sorted(set(varied) & set(study.base))
