@@ -38,9 +38,15 @@ printed.  The sweep and the search run on worker processes: they are
 timed in wall time against the wall-time floor, and by the CPU time of all
 processes divided by the 2 workers against the CPU floor (what the wall time
 would be on 2 idle cores; on a busy machine the wall figures are inflated);
-their floor is the best of ``5 * repeat`` calls, measured after the run (a
-floor of a few calls moved by 45 % between two measurements seconds apart
-on the shared development machine).
+their floor is the **mean** of the floor calls made for ``--floor-window``
+seconds before and as long after the run, and the ratio to the best call is
+printed beside it.  Why the mean: a run of seconds averages over the host's
+speed, while the best of a few 6-ms calls catches its fastest moment.  On
+the shared development machine the floor's calls over 10 s took 5.7 ms at
+best, 8.5 ms in the median and 8.0 ms on average (the host alternated
+between a fast and a slow state in phases of ~0.1 s, slow 56 % of the
+time), while the sweep's CPU time stayed within 5 %; against the best call
+the same sweep measured 700-1,190 floor periods in eight runs.
 """
 from __future__ import annotations
 
@@ -78,6 +84,16 @@ class Floor:
                                {"abstol": options.atol, "reltol": options.rtol, "max_num_steps": 200000})
         self.best = math.inf
 
+    def sample(self, seconds):
+        """CPU and wall seconds of each call, calls made for ``seconds`` of wall time."""
+        cpu, wall, w0 = [], [], time.perf_counter()
+        while time.perf_counter() - w0 < seconds:
+            t0, c0 = time.perf_counter(), time.process_time()
+            self.F(x0=self.x0 / self.scale)
+            cpu.append(time.process_time() - c0)
+            wall.append(time.perf_counter() - t0)
+        return np.array(cpu), np.array(wall)
+
     def measure(self, n=5, clock=time.process_time):
         best = math.inf
         for _ in range(n):
@@ -110,6 +126,9 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--sweep", action="store_true", help="also the 400-point sweep (2 workers)")
     ap.add_argument("--critical", action="store_true", help="also the full Table 2 search")
+    ap.add_argument("--floor-window", type=float, default=3.0,
+                    help="seconds of floor calls before and after the sweep and the search (their mean is "
+                         "the floor of those runs)")
     args = ap.parse_args(argv)
     model = load_model("paper_4dof")
     opts = SolverOptions()
@@ -181,26 +200,33 @@ def main(argv=None):
     ss2 = figure("cold steady state, two-stage reducer (train period: 30 + 23 cycles)", "two_stage",
                  lambda: steady_state(m2, p2, opts, simulator=sim2), 400)
     print(f"  two-stage: {ss2.method}; {ss2.method_note}")
+    long_runs = []  # (name, run, target): timed against the floor's mean around them
+
     if args.sweep:
         from mgtool.sweep import Study, parse_axis, run_sweep
         study = Study("paper_4dof", {}, (parse_axis("J_l=geom:5e-5:5e-2:400"),), compute=("steady", "margins"))
-        with tempfile.TemporaryDirectory() as d:
-            t0, c0 = time.perf_counter(), _cpu()
-            run_sweep(study, Path(d) / "bench.nc", workers=2, progress=False, checkpoint=0)
-            t, c = time.perf_counter() - t0, _cpu() - c0
-        fw = floors[3e-4].measure(5 * args.repeat, time.perf_counter)
-        rows.append(("400-point sweep, steady + margins, 2 workers (wall)", t, t / fw, 1000))
-        rows.append(("  the same, CPU of all processes / 2 (wall on 2 idle cores)", c / 2,
-                     c / 2 / floors[3e-4].measure(5 * args.repeat), 1000))
+
+        def sweep():
+            with tempfile.TemporaryDirectory() as d:
+                run_sweep(study, Path(d) / "bench.nc", workers=2, progress=False, checkpoint=0)
+        long_runs.append(("400-point sweep, steady + margins, 2 workers", sweep, 1000))
     if args.critical:
         from mgtool.tspdr import critical_values
+        long_runs.append(("mgtool critical (full Table 2 search, 2 processes)", critical_values, 250))
+    fl = floors[3e-4]
+    for name, run, target in long_runs:
+        c1, w1 = fl.sample(args.floor_window)
         t0, c0 = time.perf_counter(), _cpu()
-        critical_values()
+        run()
         t, c = time.perf_counter() - t0, _cpu() - c0
-        fw = floors[3e-4].measure(5 * args.repeat, time.perf_counter)
-        rows.append(("mgtool critical (full Table 2 search, 2 processes, wall)", t, t / fw, 250))
-        rows.append(("  the same, CPU of all processes / 2 (wall on 2 idle cores)", c / 2,
-                     c / 2 / floors[3e-4].measure(5 * args.repeat), 250))
+        c2, w2 = fl.sample(args.floor_window)
+        fc, fw = np.r_[c1, c2], np.r_[w1, w2]
+        rows.append((f"{name} (wall)", t, t / fw.mean(), target))
+        rows.append(("  the same, CPU of all processes / 2 (wall on 2 idle cores)", c / 2, c / 2 / fc.mean(),
+                     target))
+        print(f"  {name}: floor over {2 * args.floor_window:g} s around it ({fc.size} calls): CPU mean "
+              f"{1e3 * fc.mean():.2f} ms, best {1e3 * fc.min():.2f} ms, median {1e3 * np.median(fc):.2f} ms; "
+              f"CPU / 2 against the best call: {c / 2 / fc.min():.0f} floor periods")
     # start-up: CPU seconds of a fresh interpreter (children's rusage), target <= 0.25 s
     import resource
     import subprocess
