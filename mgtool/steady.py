@@ -708,12 +708,19 @@ LOOSE_RTOL, LOOSE_BELOW = 1e-5, 1e-4
 #: what a neighbour's residual and the predicted last step allow
 WARM_RTOL = 1e-8
 #: a warm start's first step is taken unevaluated (the event-located
-#: analysis measures it) when ``err (FIRST_CONTRACTION + NONLINEAR err) +
-#: MAP_ERROR rtol`` is below tol: the orbit's own matrix contracts the first
-#: step by 1e-5..2e-2 (median 1e-4, measured on the 400-point sweep at
-#: residuals above 1e-4), the map's residual falls about as its square times
-#: 10-40 at tooth separation, and a map's error is ~5 rtol
-FIRST_CONTRACTION, NONLINEAR, MAP_ERROR = 1e-3, 40.0, 5.0
+#: analysis measures it) when the residual it predicts after it is below
+#: tol: ``err (FIRST_CONTRACTION + NONLINEAR err)`` on an orbit where a mesh
+#: changes contact, ``err SMOOTH_CONTRACTION`` on one where none does, plus
+#: the first map's error.  Measured on the 400-point sweep: the orbit's own
+#: matrix contracts the first step by 1e-5..2e-2 (median 1e-3) at tooth
+#: separation, where the residual falls about as its square times 10-40,
+#: and by 1e-5..4e-5 without (residuals above 1e-3, where the maps' error
+#: does not hide it).  A map's error is ~MAP_ERROR rtol stiffness phase by
+#: stiffness phase (measured 1-9 on paper_4dof) and up to TIME_MAP_ERROR
+#: rtol over time sections of a speed-prescribed drive (20-210 on
+#: parametric_duffing and gear_rattle_1dof, against their rtol-1e-10 map)
+FIRST_CONTRACTION, NONLINEAR, SMOOTH_CONTRACTION = 1e-3, 40.0, 1e-4
+MAP_ERROR, TIME_MAP_ERROR = 5.0, 250.0
 #: a Newton matrix built along an orbit whose residual is below NEAR_ORBIT
 #: gives the multipliers that decide whether the fixed point attracts, unless
 #: its largest is within CLEAR_MU of 1; otherwise (the linearised phases with
@@ -803,7 +810,9 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
     hist.append(err)
     rebuilt = False
     exact = rt <= er  # the last evaluation at the deciding tolerance
-    first = err * (FIRST_CONTRACTION + NONLINEAR * err) + MAP_ERROR * rt  # after the first step
+    # the residual after the first step
+    first = err * (FIRST_CONTRACTION + NONLINEAR * err if contact else SMOOTH_CONTRACTION) \
+        + (MAP_ERROR if coords.autonomous else TIME_MAP_ERROR) * rt
     if not rebuild_first and first < tol:
         # a neighbour's start this close: its first step lands within tol
         # (a sweep at tol 1e-7 from a predicted start: a map saved on ~30 % of

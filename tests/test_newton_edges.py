@@ -134,10 +134,13 @@ def test_an_accuracy_floor_is_not_taken_for_a_subharmonic():
 
 def test_a_close_warm_start_takes_its_first_step_unevaluated(monkeypatch):
     """At a sweep's tol 1e-7 a start 1e-5 away (a predictor's) takes one map
-    and the analysis measures the step; a start 3e-3 away (a neighbour 1 %
-    off) is not that close and is evaluated again. Both agree with the cold
-    steady state to the tolerance; at the default tol 1e-8 the rule never
-    applies (the warm map's error, ~5e-8, is above it)."""
+    and the analysis measures the step, and so does one 2.5e-4 away (0.1 %
+    off: on this orbit no mesh changes contact, so the first step contracts
+    by ~1e-5 with no quadratic term; the rule with the separation's
+    quadratic term took a second map for it); a start 3e-3 away (a neighbour
+    1 % off) is not that close and is evaluated again. All agree with the
+    cold steady state to the tolerance; at the default tol 1e-8 the rule
+    never applies (the warm map's error, ~5e-8, is above it)."""
     import mgtool.steady as st
     seen = []
     orig = st._newton
@@ -146,7 +149,7 @@ def test_a_close_warm_start_takes_its_first_step_unevaluated(monkeypatch):
     p = m.default_params().replace(J_l=3e-4)
     cold = steady_state(m, p, tol=1e-7)
     rng = cold.summary()["max"] - cold.summary()["min"]
-    for J, one_map in ((3e-4 * (1 + 1e-4), True), (3e-4 * 1.01, False)):
+    for J, one_map in ((3e-4 * (1 + 1e-4), True), (3e-4 * 1.001, True), (3e-4 * 1.01, False)):
         start = steady_state(m, m.default_params().replace(J_l=J), tol=1e-7).section_state()
         for tol, expect in ((1e-7, one_map), (1e-8, False)):
             ss = steady_state(m, p, tol=tol, start=start)
@@ -155,6 +158,36 @@ def test_a_close_warm_start_takes_its_first_step_unevaluated(monkeypatch):
             assert (len(nres.history) == 1 and nres.predicted) == expect, (J, tol, nres.history)
             for key in ("min", "max", "mean"):
                 assert abs(ss.summary()[key] - cold.summary()[key]) < 10 * tol * rng, key
+
+
+@pytest.mark.parametrize("name, par, value", [("parametric_duffing", "Omega", 4200.0),
+                                               ("paper_4dof", "J_l", 7.5e-3)])
+def test_the_map_error_per_rtol_that_the_first_step_counts_on(name, par, value):
+    """The first-step rule counts a map's error as MAP_ERROR rtol stiffness
+    phase by stiffness phase and TIME_MAP_ERROR rtol over the time sections
+    of a speed-prescribed drive: measured against the map at the options'
+    rtol (1e-10) on the converged orbit, at rtol 1e-8 and 1e-9 the
+    phase-by-phase map stays within 2 MAP_ERROR rtol, the time-section map
+    is several times MAP_ERROR and within TIME_MAP_ERROR (on a 120-point
+    Duffing sweep at tol 1e-7 the analysis took 78 chord steps after first
+    steps taken on MAP_ERROR there, 30 on TIME_MAP_ERROR)."""
+    import mgtool.steady as st
+    from mgtool.simulate import SolverOptions
+    m = load_model(name)
+    opts = SolverOptions()
+    p = m.default_params().replace(**{par: value})
+    ss = steady_state(m, p, tol=1e-9)
+    w = st.operating_speed(m, p)
+    coords = st.SectionCoordinates(m, p)
+    smap = st._section_map(st.steady_simulator(m, opts), ss.section_cycles)
+    y = coords.to_section(ss.section_state().state(m, coords.ratios, w), w)
+    ref, _, X = smap(p, w, coords, y, rtol=opts.rtol)
+    scale = np.maximum(np.ptp(X @ coords.R.T, axis=0), coords.floor(opts))
+    ratios = [st._scaled(smap(p, w, coords, y, rtol=rt)[0] - ref, scale) / rt for rt in (1e-8, 1e-9)]
+    if coords.autonomous:
+        assert max(ratios) < 2 * st.MAP_ERROR, ratios
+    else:
+        assert 3 * st.MAP_ERROR < max(ratios) < st.TIME_MAP_ERROR, ratios
 
 
 def test_a_first_step_that_misses_is_finished_by_the_analysis(monkeypatch):
