@@ -45,8 +45,10 @@ speed, while the best of a few 6-ms calls catches its fastest moment.  On
 the shared development machine the floor's calls over 10 s took 5.7 ms at
 best, 8.5 ms in the median and 8.0 ms on average (the host alternated
 between a fast and a slow state in phases of ~0.1 s, slow 56 % of the
-time), while the sweep's CPU time stayed within 5 %; against the best call
-the same sweep measured 700-1,190 floor periods in eight runs.
+time), while the sweep's points computed in one process took 10.9-12.5 s
+of CPU in six runs with the floor's best call at 5.7-9.4 ms beside them;
+against the best call the same sweep measured 700-1,190 floor periods in
+eight runs.
 """
 from __future__ import annotations
 
