@@ -721,7 +721,7 @@ class HybridModel:
 
     def _fn(self, name, exprs):
         args = [self._t, self._x, self._p, self._d, self._w]
-        return ca.Function(name, args, [exprs], ["t", "x", "p", "d", "w_ref"], ["out"])
+        return ca.Function(name, args, [ca.cse(exprs)], ["t", "x", "p", "d", "w_ref"], ["out"])
 
     def total_derivative(self, e):
         """d e / d t along the flow (for guards and output events)."""

@@ -71,7 +71,7 @@ class PhaseFlow:
         if nq:
             dz = ca.vertcat(dz, sim._f_quad(t, x, m._p, m._d, w) / qscale)
         self._dae = {"x": z, "p": ca.vertcat(m._p, m._d, w, s0, span, qscale), "t": sigma,
-                     "ode": dz * span / omega_a}
+                     "ode": ca.cse(dz * span / omega_a)}
         self._omega = ca.Function("omega_anchor", [m._t, m._x, m._p, m._d, m._w], [m.sym.omega[a]])
         self._F = {}
 

@@ -211,7 +211,11 @@ class Simulator:
         args = (model._t, model._x, model._p, model._d, model._w)
         f = model.f_ode(t0 + h * tau, z * S, model._p, model._d, model._w)
         pp = ca.vertcat(model._p, model._d, model._w, t0, h)
-        dae = {"x": z, "p": pp, "t": tau, "ode": h * f / S}
+        # common subexpressions merged (ca.cse) in every expression compiled
+        # here: the total derivatives repeat the flow's terms (the grid's
+        # guards and events 445 -> 288 instructions, the phase flow with its
+        # quadratures 311 -> 261 on the paper model; the same arithmetic)
+        dae = {"x": z, "p": pp, "t": tau, "ode": ca.cse(h * f / S)}
         extra = dict(extra_outputs or {})
         allout = dict(model.output_exprs); allout.update(extra)
         self.quad_names = list(quadratures)
@@ -222,7 +226,7 @@ class Simulator:
         #: the quadrature integrands (time integrals of these outputs are logged per section)
         self._f_quad = model._fn("quad", Qe)
         if self.quad_names:
-            dae["quad"] = h * self._f_quad(t0 + h * tau, z * S, model._p, model._d, model._w)
+            dae["quad"] = ca.cse(h * self._f_quad(t0 + h * tau, z * S, model._p, model._d, model._w))
         iopts = {"abstol": options.atol, "reltol": options.rtol, "max_num_steps": 200000}
         N = options.window_points
         self._F_grid = ca.integrator("win", options.method, dae, 0.0,
@@ -253,14 +257,14 @@ class Simulator:
         td = model.total_derivative
         # on the grid only what brackets crossings; the flow derivatives for
         # the interpolant are evaluated on demand, at the ends of an interval
-        self._f_on_grid = ca.Function("on_grid", list(args), [ca.vertcat(G, td(G), E, td(E))])
+        self._f_on_grid = ca.Function("on_grid", list(args), [ca.cse(ca.vertcat(G, td(G), E, td(E)))])
         self._f_grid = self._f_on_grid.map(N + 1)
         # second time derivatives of guards and events, at the ends of the
         # grid intervals that hold a crossing (the quintic Hermite of each)
-        self._f_g2 = ca.Function("guards_dd", list(args), [td(td(G))])
-        self._f_e2 = ca.Function("events_dd", list(args), [td(td(E))])
+        self._f_g2 = ca.Function("guards_dd", list(args), [ca.cse(td(td(G)))])
+        self._f_e2 = ca.Function("events_dd", list(args), [ca.cse(td(td(E)))])
         self._f_flow = ca.Function("flow", list(args),
-                                   [ca.vertcat(model._ode, Qe, td(model._ode), td(Qe))])
+                                   [ca.cse(ca.vertcat(model._ode, Qe, td(model._ode), td(Qe)))])
         self.extra = (model.output_function(extra), list(extra)) if extra else None
         self.calls = 0
         self.steps = 0

@@ -219,7 +219,7 @@ class SectionMap:
         # the mode-free flow's Jacobian (co-rotating frame), for the Newton matrix
         fx = model.f_ode(model._t, model._x, model._p, mode_from_state(model), w)
         self.f_jac = ca.Function("jac_mode_free", [model._t, model._x, model._p, w],
-                                 [ca.jacobian(fx, model._x)])
+                                 [ca.cse(ca.jacobian(fx, model._x))])
         self.f_mode = ca.Function("mode_free_d", [model._t, model._x, model._p, w], [mode_from_state(model)])
         pp = ca.vertcat(model._p, w, tscale, ca.SX.sym("span"))
         span = pp[-1]
@@ -228,7 +228,7 @@ class SectionMap:
         dz_sig = ca.substitute(dz, s, span * sigma) * span
         N = max(int(samples) * self.cycles, 2)
         self.grid = np.linspace(0.0, 1.0, N + 1)
-        self._dae = {"x": z, "p": pp, "t": sigma, "ode": dz_sig}
+        self._dae = {"x": z, "p": pp, "t": sigma, "ode": ca.cse(dz_sig)}
         self._Fs = {}
         self._F = self._integrator(options.rtol)
         self.calls = 0
