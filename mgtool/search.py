@@ -206,10 +206,9 @@ def _search(ev, hist, lo, hi, log, name, xtol, ftol, max_iter, max_extrapolation
                 if math.isnan(v):
                     raise _Undefined
                 return v
-            from scipy.optimize import brentq  # deferred: ~0.35 s of import, not every process searches
             try:  # Brent's method: superlinear, never leaves the bracket
-                brentq(g, xa, xb, xtol=0.5 * width_tol, rtol=1e-15, maxiter=max_iter)
-            except (_Undefined, RuntimeError):
+                _brent(g, xa, xb, 0.5 * width_tol, max_iter)
+            except _Undefined:
                 pass  # an undefined value inside: the next pass sees the smaller pairs
             continue
         # no sign change: narrow an edge gap where the defined side points to a zero inside it
@@ -311,6 +310,52 @@ def explain(cv: CriticalValue, lo: float, hi: float, unit: str = "", value_unit:
 
 class _Undefined(Exception):
     """The margin is undefined inside the bracket (Brent cannot go on)."""
+
+
+def _brent(g, a, b, xtol, max_iter):
+    """Brent's method (Brent 1973, ch. 4) on ``g`` from the sign change
+    ``[a, b]`` until the bracket is within ``xtol``: inverse quadratic
+    interpolation or the secant where it steps well inside the bracket,
+    bisection otherwise, never a step below the tolerance.  Only its
+    evaluations matter (``g`` keeps them; the caller reads the bracket from
+    them).  Written here, not scipy's ``brentq``: importing
+    ``scipy.optimize`` costs ~0.35 s of CPU in every process that searches
+    (a search of the paper model's Table 2 takes ~1.5 s on two)."""
+    fa, fb = g(a), g(b)
+    c, fc = a, fa
+    d = e = b - a
+    for _ in range(max_iter):
+        if (fb > 0) == (fc > 0):  # the sign change is between a and b: c takes a's place
+            c, fc = a, fa
+            d = e = b - a
+        if abs(fc) < abs(fb):  # b the best estimate, c the other end
+            a, b, c = b, c, b
+            fa, fb, fc = fb, fc, fb
+        tol = 2.0 * np.finfo(float).eps * abs(b) + 0.5 * xtol
+        m = 0.5 * (c - b)
+        if abs(m) <= tol or fb == 0:
+            return b
+        if abs(e) >= tol and abs(fa) > abs(fb):
+            s = fb / fa
+            if a == c:  # secant
+                p, q = 2.0 * m * s, 1.0 - s
+            else:  # inverse quadratic through a, b, c
+                q, r = fa / fc, fb / fc
+                p = s * (2.0 * m * q * (q - r) - (b - a) * (r - 1.0))
+                q = (q - 1.0) * (r - 1.0) * (s - 1.0)
+            if p > 0:
+                q = -q
+            p = abs(p)
+            if 2.0 * p < min(3.0 * m * q - abs(tol * q), abs(e * q)):
+                e, d = d, p / q
+            else:
+                d = e = m
+        else:
+            d = e = m
+        a, fa = b, fb
+        b = b + (d if abs(d) > tol else math.copysign(tol, m))
+        fb = g(b)
+    return b
 
 
 def _interpolate(pts):

@@ -54,3 +54,39 @@ def test_bad_range_and_seed():
         find_zero(lambda q: q, [], 2.0, 1.0)
     with pytest.raises(SearchError, match="outside"):
         find_zero(lambda q: q, [5.0], 1.0, 2.0)
+
+
+@pytest.mark.parametrize("f, a, b, root", [
+    (lambda x: x ** 3 - 2 * x - 5, 2.0, 3.0, 2.0945514815423265),  # Brent's own example
+    (lambda x: math.exp(x) - 10, 0.0, 5.0, math.log(10)),
+    (math.sin, 3.0, 4.0, math.pi),
+    (lambda x: math.tanh(50 * (x - 0.2)), -1.0, 1.0, 0.2),  # steep: interpolation is refused
+    (lambda x: (x - 0.7) ** 5, 0.0, 1.0, 0.7),  # flat: bisection does the work
+    (lambda x: 1.0 if x > 0.3141 else -2.0, 0.0, 1.0, 0.3141),  # a jump, as B and D of Table 2
+])
+def test_brent_against_scipy(f, a, b, root):
+    # the search's own Brent (scipy.optimize is not imported for it) brackets
+    # the root to xtol in no more evaluations than scipy's brentq
+    from scipy.optimize import brentq
+    from mgtool.search import _brent
+    ours, theirs = [], []
+    x = _brent(lambda x: ours.append(x) or f(x), a, b, 1e-10, 200)
+    brentq(lambda x: theirs.append(x) or f(x), a, b, xtol=1e-10, rtol=1e-15, maxiter=200)
+    assert abs(x - root) <= 1e-10
+    assert len(ours) <= len(theirs) + 1
+    # the bracket left by the evaluations: a sign change within xtol around the root
+    lo = max(q for q in ours if q <= root and f(q) * f(b) < 0 or q <= root and f(q) == 0)
+    hi = min(q for q in ours if q >= root and f(q) * f(a) < 0 or q >= root and f(q) == 0)
+    assert hi - lo <= 1e-10 * 1.01
+
+
+def test_a_search_does_not_import_scipy_optimize():
+    # ~0.35 s of CPU in every process that searches (mgtool critical runs two)
+    import subprocess
+    import sys
+    code = ("import sys; from mgtool.search import find_zero; "
+            "r = find_zero(lambda q: 1 - q / 2e-3, [1e-4, 1e-2], 5e-5, 3e-2, xtol=1e-8); "
+            "print(r.converged, abs(r.value / 2e-3 - 1) < 1e-7, 'scipy.optimize' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["True", "True", "False"]
