@@ -989,7 +989,7 @@ class HybridModel:
         X = np.asarray(X, float)
         args = [np.asarray(a, float) for a in args]
         if size > k:
-            t = np.r_[t, np.full(size - k, t[-1])]
+            t = np.concatenate((t, np.full(size - k, t[-1])))
             X = np.column_stack([X, np.repeat(X[:, -1:], size - k, axis=1)])
             args = [np.column_stack([a, np.repeat(a[:, -1:], size - k, axis=1)])
                     if a.ndim == 2 and a.shape[1] == k else a for a in args]

@@ -94,16 +94,16 @@ class PhaseFlow:
         call's grid of ``n + 1`` points in ``s``."""
         sim, ia, nx = self.sim, self.ia, self.model.nx
         F = fast(self._integrator(n), self)
-        z0 = np.r_[x / self.scale, np.zeros(self.nq)]
+        z0 = np.concatenate((x / self.scale, np.zeros(self.nq)))
         sim.calls += 1
         try:
-            r = F.call(x0=z0, p=np.r_[pv, d, w, s0, span, qscale])
+            r = F.call(x0=z0, p=np.concatenate((pv, d, (w, s0, span), qscale)))
         except RuntimeError as e:
             raise sim._failure(e, f"stiffness phase from t = {t:.9g} s", t, d, x) from e
         sim.steps += int(F.stats().get("nsteps", 0))
         Z = r["xf"]
         X = np.column_stack([x, Z[:nx] * self.scale[:, None]])
-        T = np.r_[t, (s0 + span * self._grid(n)[1:] - X[ia, 1:]) / (self._ga * w)]
+        T = np.concatenate(((t,), (s0 + span * self._grid(n)[1:] - X[ia, 1:]) / (self._ga * w)))
         Q = np.column_stack([np.zeros(self.nq), Z[nx:] * qscale[:, None]])
         return T, X, Q
 

@@ -274,7 +274,7 @@ class Simulator:
         self.calls += 1
         F = fast(self._F_grid if quadratures else self._F_grid_noq, self)
         try:
-            r = F.call(x0=x / self.scale, p=np.r_[p, d, w, t0, h])
+            r = F.call(x0=x / self.scale, p=np.concatenate((p, d, (w, t0, h))))
         except RuntimeError as e:
             raise self._failure(e, f"from t = {t0:.9g} s over {h:.3g} s", t0, d, x) from e
         self.steps += int(F.stats().get("nsteps", 0))
@@ -316,7 +316,7 @@ class Simulator:
             return np.clip(np.searchsorted(self.T, t, side="right") - 1, 0, len(self.T) - 2)
 
         def ensure(self, j):
-            idx = np.unique(np.r_[j, j + 1])
+            idx = np.unique(np.concatenate((j, j + 1)))
             idx = idx[np.isnan(self.D1[0, idx])]
             if idx.size:
                 A = self.sim._eval_many(self.sim._f_flow, self.T[idx], self.Y[:self.nx, idx], self.d, self.p,
@@ -351,7 +351,7 @@ class Simulator:
         o = self.opts
         T = win.T
         rows = np.asarray(rows, int)
-        ends = np.unique(np.r_[j, j + 1])
+        ends = np.unique(np.concatenate((j, j + 1)))
         A2 = self._eval_many(f_dd, T[ends], win.Y[:self.model.nx, ends], win.d, win.p, win.w)
         pos = {e: k for k, e in enumerate(ends)}
         k0 = np.array([pos[e] for e in j]); k1 = np.array([pos[e] for e in j + 1])

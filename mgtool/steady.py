@@ -267,12 +267,12 @@ class SectionMap:
         if self.free_anchor:
             z0[self.ia] = 0.0
         else:
-            z0 = np.r_[z0, 0.0]
+            z0 = np.concatenate((z0, (0.0,)))
         span = self.cycles * pitch
         self.calls += 1
         try:
             F = fast(self._F if rtol is None or rtol <= self.opts.rtol else self._integrator(rtol), self)
-            r = F.call(x0=z0, p=np.r_[p.vector(), w, tscale, span])
+            r = F.call(x0=z0, p=np.concatenate((p.vector(), (w, tscale, span))))
         except RuntimeError as e:
             raise SolverError(f"{self.opts.method.upper()} failed on the mode-free section map "
                               f"({str(e).splitlines()[-1][:160]})", t=0.0, mode="mode-free",
