@@ -745,15 +745,23 @@ def _decide_rtol(tol, options):
     return float(max(options.rtol, min(DECIDE_FRACTION * tol, DECIDE_LOOSEST)))
 
 
-def _map_rtol(pred, exact):
+def _map_error(coords) -> float:
+    """A section map's error in units of its rtol (measured): ``MAP_ERROR``
+    stiffness phase by stiffness phase, ``TIME_MAP_ERROR`` over the time
+    sections of a speed-prescribed drive."""
+    return MAP_ERROR if coords.autonomous else TIME_MAP_ERROR
+
+
+def _map_rtol(pred, exact, error=MAP_ERROR):
     """Tolerance of the next map evaluation for a predicted residual
-    ``pred`` (inexact Newton): the map's error (~5 rtol, measured) stays
-    below 1 % of the residual it measures; at residuals below
-    ``LOOSE_BELOW`` (where the fixed point and its verification are
-    decided) the deciding tolerance ``exact`` (:func:`_decide_rtol`)."""
+    ``pred`` (inexact Newton): the map's error (``error`` rtol,
+    :func:`_map_error`) stays below 1 % of the residual it measures; at
+    residuals below ``LOOSE_BELOW`` (where the fixed point and its
+    verification are decided) the deciding tolerance ``exact``
+    (:func:`_decide_rtol`)."""
     if pred < LOOSE_BELOW:
         return exact
-    rt = min(max(2e-3 * pred, exact), LOOSE_RTOL)
+    rt = min(max(1e-2 * pred / error, exact), LOOSE_RTOL)
     # rounded down to a quarter decade: one compiled integrator per level,
     # not one per residual (a long sweep would keep thousands)
     return float(max(10 ** (math.floor(4 * math.log10(rt) + 1e-9) / 4), exact))
@@ -774,6 +782,7 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
     first orbit's Jacobian replaces it always."""
     floor = coords.floor(options)
     er = _decide_rtol(tol, options)
+    merr = _map_error(coords)
 
     def measure(y, rt=None):
         """Residual ``P(y) - y`` and its size scaled by the orbit's ranges."""
@@ -783,7 +792,7 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
 
     B = np.asarray(J0, float) - np.eye(len(y))
     hist = []
-    rt = _map_rtol(1.0, er) if rebuild_first else max(er, WARM_RTOL)
+    rt = _map_rtol(1.0, er, merr) if rebuild_first else max(er, WARM_RTOL)
     try:
         r, err = measure(y, rt)
     except SolverError as e:
@@ -812,7 +821,7 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
     exact = rt <= er  # the last evaluation at the deciding tolerance
     # the residual after the first step
     first = err * (FIRST_CONTRACTION + NONLINEAR * err if contact else SMOOTH_CONTRACTION) \
-        + (MAP_ERROR if coords.autonomous else TIME_MAP_ERROR) * rt
+        + merr * rt
     if not rebuild_first and first < tol:
         # a neighbour's start this close: its first step lands within tol
         # (a sweep at tol 1e-7 from a predicted start: a map saved on ~30 % of
@@ -844,19 +853,19 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
             return _NewtonResult(y + dy, B, err * ratio, hist, True, "converged (predicted)", True, near)
         # loose only on a measured contraction (a guessed one can be far off:
         # a residual measured no better than the map's error spoils the step)
-        rt = _map_rtol(err * ratio, er) if len(hist) >= 2 else er
+        rt = _map_rtol(err * ratio, er, merr) if len(hist) >= 2 else er
         lam = 1.0
         for _ in range(5):
             try:
                 r2, err2 = measure(y + lam * dy, rt)
-                if rt > er and err2 < 100 * MAP_ERROR * rt:
+                if rt > er and err2 < 100 * merr * rt:
                     # far below the residual the tolerance was chosen for: the
-                    # loose map's error (~5 rtol) is more than 1 % of what it
+                    # loose map's error (merr rtol) is more than 1 % of what it
                     # measured; measured again as this residual needs (a noisy
                     # one spoils the step and the Broyden update: on
                     # parametric_duffing at Omega = 4400 Newton went from 1e-4
                     # back to 6e-4 and gave up)
-                    rt = _map_rtol(err2, er)
+                    rt = _map_rtol(err2, er, merr)
                     r2, err2 = measure(y + lam * dy, rt)
             except SolverError:
                 lam *= 0.5

@@ -296,3 +296,44 @@ def test_a_warm_start_no_closer_than_the_static_equilibrium_is_not_used():
     for key in ("min", "max", "mean"):
         assert a[key] == pytest.approx(b[key], rel=1e-9, abs=1e-9 * (b["max"] - b["min"])), key
     assert abs(a["mean"] - 0.2 / p["r_b2"]) < 1e-6 * a["mean"]  # the drag balance
+
+
+@pytest.mark.parametrize("name, par, value", [("parametric_duffing", "Omega", 4400.0),
+                                               ("paper_4dof", "J_l", 7.5e-3)])
+def test_a_loose_map_is_used_only_where_its_error_is_below_one_percent(name, par, value):
+    """Inexact Newton: a map evaluated at a loose rtol measures a residual
+    to 1 %, its error counted as the map's kind has it (MAP_ERROR rtol
+    phase by phase, TIME_MAP_ERROR rtol over time sections); one that comes
+    out closer is measured again at the tolerance it needs (the same
+    iterate evaluated next).  Before the time sections' error was counted
+    here too, a 120-point Duffing sweep took 617 maps, 522 after; counted
+    as MAP_ERROR, a loose time-section map here may leave ~50 % of the
+    residual it measured in error."""
+    import mgtool.steady as st
+    from mgtool.simulate import SolverOptions
+    m = load_model(name)
+    opts = SolverOptions()
+    p = m.default_params().replace(**{par: value})
+    coords = st.SectionCoordinates(m, p)
+    merr = st.MAP_ERROR if coords.autonomous else st.TIME_MAP_ERROR
+    er = st._decide_rtol(1e-8, opts)
+    calls = []
+    orig = st.SectionMap.__call__
+
+    def spy(self, p_, w, coords_, y, rtol=None):
+        out = orig(self, p_, w, coords_, y, rtol=rtol)
+        scale = np.maximum(np.ptp(out[2] @ coords_.R.T, axis=0), coords_.floor(opts))
+        calls.append((np.array(y, float), er if rtol is None else rtol, st._scaled(out[0] - y, scale)))
+        return out
+
+    st.SectionMap.__call__ = spy
+    try:
+        ss = steady_state(m, p)
+    finally:
+        st.SectionMap.__call__ = orig
+    assert ss.method == "newton", ss.method_note
+    loose = [(k, rt, err) for k, (y, rt, err) in enumerate(calls) if rt > er]
+    assert loose, "a cold start evaluates its first maps loosely"
+    for k, rt, err in loose:
+        again = k + 1 < len(calls) and np.array_equal(calls[k + 1][0], calls[k][0])
+        assert again or merr * rt <= 0.01 * err, (k, rt, err)
