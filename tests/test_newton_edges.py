@@ -337,3 +337,65 @@ def test_a_loose_map_is_used_only_where_its_error_is_below_one_percent(name, par
     for k, rt, err in loose:
         again = k + 1 < len(calls) and np.array_equal(calls[k + 1][0], calls[k][0])
         assert again or merr * rt <= 0.01 * err, (k, rt, err)
+
+
+@pytest.mark.parametrize("name, params, max_periods", [
+    ("gear_rattle_1dof", {"Omega": 823.0}, 3000),  # period 4 after 81 sections
+    ("parametric_duffing", {"Omega": 4600.0}, 3000),  # period 2 after 418
+    ("parametric_duffing", {"Omega": 4514.263216081234}, 3000),  # period 2 next to the flip
+    ("paper_4dof", {"J_l": 7.5e-3}, 3000),  # free drive (time and frame rebuilt), tooth separation
+    ("parametric_duffing", {"Omega": 4484.0}, 150),  # not periodic: every section far from repeating
+    ("paper_4dof", {"J_l": 7.5e-3}, 9),  # stopped on the map: the analysed run starts from its section
+])
+def test_the_run_in_on_the_map_decides_as_the_event_located_run_in(name, params, max_periods):
+    """The run-in integrates a stretch far from repeating by the mode-free
+    map and decides event-located: the same verdict, period and section
+    count as the run-in event-located throughout, the analysed orbit within
+    10 tol of its range, on the clock of the event-located run-in (a free
+    drive's time and frame rebuilt from the map's sections)."""
+    import mgtool.steady as st
+    from mgtool.simulate import SolverOptions
+    m = load_model(name)
+    opts = SolverOptions()
+    p = m.default_params().replace(**params)
+    w = st.operating_speed(m, p)
+    coords = st.SectionCoordinates(m, p)
+    sim = st.steady_simulator(m, opts)
+    ncyc = st.train_section_cycles(m, p, w, None)
+    x0 = st.static_equilibrium(m, p, w)
+    tol = 1e-7
+    COARSE = st.COARSE_FACTOR
+    smap = st._section_map(sim, ncyc)
+    smap.calls = 0
+    args = (m, p, w, sim, coords, x0, tol, max_periods, 5, 8, 1, opts, __import__("time").perf_counter(), 1e9,
+            ncyc)
+    on_map = st._run_in(*args, smap)
+    assert smap.calls > 0  # a stretch on the map
+    exact = st._run_in(*args, None)
+    (r1, per1, k1, n1, mm1, t1, f1), (r2, per2, k2, n2, mm2, t2, f2) = on_map, exact
+    assert (per1, k1, f1) == (per2, k2, f2)
+    assert abs(n1 - n2) <= 3  # where it gets below tol: within a few sections
+    x1, x2 = r1[1], r2[1]
+    rng = np.ptp(x2, axis=0)
+    # the same clock: sections apart as many as their counts
+    period = r2[0][-1] - r2[0][0]
+    assert abs((t1 - t2) - (n1 - n2) * period) < 1e-9 * t2 + 1e-3 * abs(n1 - n2) * period
+    if per2:
+        # the analysed periods: the same orbit from the same section
+        scale = np.maximum(rng, 1e-12)
+        assert np.max(np.abs(x1[0] - x2[0])[m.nx // 2:] / scale[m.nx // 2:]) < 10 * tol
+    else:
+        assert mm2 > COARSE * tol and abs(mm1 - mm2) < 0.01 * mm2, (mm1, mm2)
+        # the analysed run from the map's last section: the event-located one's state
+        assert np.max(np.abs(x1[0] - x2[0])[m.nx // 2:] / np.maximum(rng, 1e-12)[m.nx // 2:]) < 1e-6
+    # the clock: the analysed run starts at the run-in's time, on a section:
+    # a whole number of section periods, or the first mesh's driving body at
+    # a whole number of section angles
+    assert r1[0][0] == t1
+    pitch = ncyc * 2 * np.pi / m.phase_table(p)[0][0]
+    if coords.autonomous:
+        a = m.free_bodies.index(coords.anchor)
+        turns = (x1[0][a] + coords.ratios[coords.anchor] * w * t1) / pitch
+    else:
+        turns = t1 / (ncyc * st._mesh_period(m, p, w, coords))
+    assert turns > 4 and abs(turns - round(turns)) < 1e-9, turns

@@ -28,6 +28,7 @@ from scipy.optimize import brentq
 
 from mgtool.errors import ParameterError, SolverError
 from mgtool.loading import load_model
+from mgtool.simulate import SolverOptions
 from mgtool.periodic import PeriodicSolver, floquet, multiplier_type
 from mgtool.simulate import steady_state
 
@@ -49,12 +50,18 @@ def rattle():
 def test_shooting_matches_transient(paper, J_l):
     m, ps = paper
     p = m.default_params().replace(J_l=J_l)
-    orb = ps.shoot(p, transient_cycles=0)
-    ss = steady_state(m, p, tol=1e-10, max_periods=300)
-    assert ss.periodic
+    # both at rtol 1e-11: the run-in to tol 1e-10 at the default rtol (1e-10)
+    # levels off at a section mismatch of 0.3-4e-10 with tooth separation
+    # (J_l = 8.6e-3..8.9e-3), so periodic or "the accuracy floor" was a coin
+    # flip there (7 of 8 periodic before the run-in's map stretch, 3 of 8
+    # after it; 2 and 3 of 8 at tol 7e-11)
+    opts = SolverOptions(rtol=1e-11)
+    orb = PeriodicSolver(m, opts).shoot(p, transient_cycles=0)
+    ss = steady_state(m, p, opts, tol=1e-10, max_periods=300)
+    assert ss.periodic, ss.method_note
     y_tr = ps.to_section(p, ss.section_state().state(m, m.ratios(p), orb.w_ref), orb.w_ref)
     # every section coordinate within 6e-10 relative (twists ~1e-5 rad, speeds
-    # ~1e2 rad/s); docs/periodic.md: 7e-13 .. 4e-10, measured 4.35e-10 at 8.8e-3
+    # ~1e2 rad/s); measured 7.6e-12, 6.6e-12, 1.6e-10 (docs/periodic.md)
     dev = np.max(np.abs(y_tr - orb.y) / np.abs(orb.y))
     assert dev < 6e-10, dev
     assert orb.period == pytest.approx(ss.period, rel=1e-9)
