@@ -1201,8 +1201,15 @@ def periodic_extension(run, copies: int, shift=None, passes=None):
 
 
 #: consecutive sections within this many tol of each other are no
-#: subharmonic motion, whatever sections further apart do
-NOISE_FACTOR = 100.0
+#: subharmonic motion, whatever sections further apart do; the run-in calls
+#: it its accuracy floor once the consecutive sections' mismatch has stopped
+#: decaying (its least over the last FLOOR_SECTIONS sections above
+#: FLOOR_PROGRESS times its least over the FLOOR_SECTIONS before): a
+#: transient decaying onto a period-1 orbit while it turns by 2 pi / k a
+#: section passes the test of sections k apart first (gear_rattle_1dof at
+#: Omega = 1292, c_m = 57, T_drag = 0.75 was called "the accuracy floor" at
+#: 2.9 tol; Newton: period 1, |mu| = 0.95)
+NOISE_FACTOR, FLOOR_SECTIONS, FLOOR_PROGRESS = 100.0, 20, 0.8
 
 
 def _mode_entering(model, p, w, t, x, dt):
@@ -1264,7 +1271,7 @@ def _run_in(model, p, w, sim, coords, x0, tol, max_periods, min_periods, max_per
     hist = [_shape(model, ratios, x0)]
     ranges = None
     periodic, k_found, mismatch, floor_hit = False, 1, math.inf, 0
-    n_run = 0
+    n_run, m1 = 0, []  # m1: the event-located sections' mismatches
     floor = np.r_[np.full(model.nx // 2, options.angle_scale * 1e-3),
                   np.full(model.nx // 2, options.rate_scale * 1e-3)]
     while n_run < max_periods and _time.perf_counter() - wall < max_wall_time:
@@ -1302,21 +1309,28 @@ def _run_in(model, p, w, sim, coords, x0, tol, max_periods, min_periods, max_per
             continue
         if smap is not None and not near:  # far from repeating: on to the map
             coarse = ((t, x), 0, 0.0, coords.to_section(x, w))
+        floor_now = 0
         for k, mm in enumerate(mms, start=1):
             if k == 1:
                 mismatch = mm
             if mm < tol and k > 1 and mismatch < NOISE_FACTOR * tol:
                 # consecutive sections agree to within a few tol: a
                 # k-cycle motion differs from one section to the next
-                # by far more; this is the accuracy floor, not a
-                # subharmonic (measured: a period-1 rattle at 1e-3 of
-                # its load passed as period 2)
-                floor_hit = k
+                # by far more; this is no subharmonic (measured: a
+                # period-1 rattle at 1e-3 of its load passed as period 2):
+                # a period-1 motion at its accuracy floor, or a transient
+                # still decaying onto one, turning by 2 pi / k a section
+                floor_now = k
                 break
             if mm < tol:
                 periodic, k_found, mismatch = True, k, mm
                 break
-        if periodic or floor_hit:
+        if periodic:
+            break
+        m1.append(mismatch)
+        if floor_now and len(m1) >= 2 * FLOOR_SECTIONS and \
+                min(m1[-FLOOR_SECTIONS:]) > FLOOR_PROGRESS * min(m1[-2 * FLOOR_SECTIONS:-FLOOR_SECTIONS]):
+            floor_hit = floor_now  # no longer decaying: the accuracy floor
             break
     if coarse is not None:  # ended on the map: the analysed sections start from its last section
         t, x, d = from_map()

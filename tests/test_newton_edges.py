@@ -399,3 +399,27 @@ def test_the_run_in_on_the_map_decides_as_the_event_located_run_in(name, params,
     else:
         turns = t1 / (ncyc * st._mesh_period(m, p, w, coords))
     assert turns > 4 and abs(turns - round(turns)) < 1e-9, turns
+
+
+@pytest.mark.parametrize("name, params", [
+    ("gear_rattle_1dof", {"Omega": 300.7994, "c_m": 10.8442, "T_drag": 3.1374}),
+    ("parametric_duffing", {"Omega": 3928.0938, "c_m": 44.6039}),
+])
+def test_a_slowly_turning_transient_is_not_taken_for_the_accuracy_floor(name, params):
+    """A transient decaying onto a period-1 orbit whose multipliers turn it
+    by ~2 pi / k a section (|mu| 0.89-0.97) passes the test of sections k
+    apart before that of consecutive ones: the run-in called that the
+    accuracy floor, with consecutive sections at 2.5-3.6 tol (these two
+    points of a random search of 24). It is the floor only once their
+    mismatch stops decaying: here the run-in goes on to the period-1 orbit
+    Newton finds."""
+    m = load_model(name)
+    p = m.default_params().replace(**params)
+    run_in = steady_state(m, p, tol=1e-7, method="run_in", max_periods=600)
+    newton = steady_state(m, p, tol=1e-7)
+    assert newton.method == "newton" and newton.periodic and newton.k_periodic == 1
+    assert run_in.periodic and run_in.k_periodic == 1, run_in.method_note
+    a, b = run_in.summary(), newton.summary()
+    rng = b["max"] - b["min"]
+    for key in ("min", "max", "mean"):
+        assert abs(a[key] - b[key]) < 10 * 1e-7 * rng / (1 - np.max(np.abs(newton.multipliers))), key
