@@ -1271,7 +1271,7 @@ def _run_in(model, p, w, sim, coords, x0, tol, max_periods, min_periods, max_per
     hist = [_shape(model, ratios, x0)]
     ranges = None
     periodic, k_found, mismatch, floor_hit = False, 1, math.inf, 0
-    n_run, m1 = 0, []  # m1: the event-located sections' mismatches
+    n_run, m1, floor_seen = 0, [], False  # m1: the event-located sections' mismatches
     floor = np.r_[np.full(model.nx // 2, options.angle_scale * 1e-3),
                   np.full(model.nx // 2, options.rate_scale * 1e-3)]
     while n_run < max_periods and _time.perf_counter() - wall < max_wall_time:
@@ -1325,8 +1325,13 @@ def _run_in(model, p, w, sim, coords, x0, tol, max_periods, min_periods, max_per
             if mm < tol:
                 periodic, k_found, mismatch = True, k, mm
                 break
+        if periodic and k_found == 1 and floor_seen and not (m1 and m1[-1] < tol):
+            # after a sign of the floor, one pair within tol may be its noise:
+            # the next pair must agree too
+            periodic = False
         if periodic:
             break
+        floor_seen = floor_seen or bool(floor_now)
         m1.append(mismatch)
         if floor_now and len(m1) >= 2 * FLOOR_SECTIONS and \
                 min(m1[-FLOOR_SECTIONS:]) > FLOOR_PROGRESS * min(m1[-2 * FLOOR_SECTIONS:-FLOOR_SECTIONS]):

@@ -423,3 +423,18 @@ def test_a_slowly_turning_transient_is_not_taken_for_the_accuracy_floor(name, pa
     rng = b["max"] - b["min"]
     for key in ("min", "max", "mean"):
         assert abs(a[key] - b[key]) < 10 * 1e-7 * rng / (1 - np.max(np.abs(newton.multipliers))), key
+
+
+@pytest.mark.parametrize("T_drag", [2e-3, 1e-3, 2e-4])
+def test_at_the_accuracy_floor_one_pair_within_tol_is_not_periodicity(T_drag):
+    """The rattle model at 1e-3..1e-4 of its load (motion small against the
+    absolute tolerance): consecutive sections agree to 2-5e-8 only, sections
+    k apart sometimes within tol. Waiting for the mismatch to stop decaying
+    before calling that the floor gives its noise time to dip below tol
+    once: after a sign of the floor a period-1 verdict needs two pairs in a
+    row (at 2e-3 one pair at 6e-9 had passed; the orbit is off the load-
+    scaled one by 1e-6 of its range there). At 2e-4 the run-in used to
+    report a period-2 motion."""
+    m = load_model("gear_rattle_1dof")
+    ss = steady_state(m, m.params(T_drag=T_drag))
+    assert not ss.periodic and "accuracy floor" in ss.method_note, ss.method_note
