@@ -86,25 +86,26 @@ class Floor:
                                {"abstol": options.atol, "reltol": options.rtol, "max_num_steps": 200000})
         self.best = math.inf
 
+    def call(self):
+        """CPU and wall seconds of one floor call."""
+        t0, c0 = time.perf_counter(), time.process_time()
+        self.F(x0=self.x0 / self.scale)
+        return time.process_time() - c0, time.perf_counter() - t0
+
     def sample(self, seconds):
         """CPU and wall seconds of each call, calls made for ``seconds`` of wall time."""
-        cpu, wall, w0 = [], [], time.perf_counter()
+        w0, calls = time.perf_counter(), []
         while time.perf_counter() - w0 < seconds:
-            t0, c0 = time.perf_counter(), time.process_time()
-            self.F(x0=self.x0 / self.scale)
-            cpu.append(time.process_time() - c0)
-            wall.append(time.perf_counter() - t0)
-        return np.array(cpu), np.array(wall)
+            calls.append(self.call())
+        cpu, wall = np.array(calls).T
+        return cpu, wall
 
     def measure(self, n=5, clock=time.process_time):
-        best = math.inf
-        for _ in range(n):
-            t0 = clock()
-            self.F(x0=self.x0 / self.scale)
-            best = min(best, clock() - t0)
+        """Best of ``n`` calls, in CPU seconds, or wall seconds with ``clock=time.perf_counter``."""
+        which = 1 if clock is time.perf_counter else 0
+        self.best = min(self.call()[which] for _ in range(n))
         self.steps = int(self.F.stats()["nsteps"])
-        self.best = best
-        return best
+        return self.best
 
 
 def _cpu():

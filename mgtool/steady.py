@@ -752,7 +752,7 @@ def _map_error(coords) -> float:
     return MAP_ERROR if coords.autonomous else TIME_MAP_ERROR
 
 
-def _map_rtol(pred, exact, error=MAP_ERROR):
+def _map_rtol(pred, exact, error):
     """Tolerance of the next map evaluation for a predicted residual
     ``pred`` (inexact Newton): the map's error (``error`` rtol,
     :func:`_map_error`) stays below 1 % of the residual it measures; at
@@ -1248,6 +1248,7 @@ def _run_in(model, p, w, sim, coords, x0, tol, max_periods, min_periods, max_per
     motion: at zero load the gears float in the backlash)."""
     ratios = coords.ratios
     pitch = ncyc * 2 * math.pi / model.phase_table(p)[0][0]  # of the first mesh's driving body, a section
+    t_cycle = _mesh_period(model, p, w, coords)
     t, x, d = 0.0, x0, model.initial_mode(x0, p, 0.0, w)
     coarse = None  # while on the map: (its start's time and state, sections and time on it, section)
 
@@ -1265,8 +1266,8 @@ def _run_in(model, p, w, sim, coords, x0, tol, max_periods, min_periods, max_per
             phi = xa0[a] + n * pitch - ratios[coords.anchor] * w * dt
             xa[:coords.n] += coords.gv / ratios[coords.anchor] * phi
         else:
-            ta = t0 + n * ncyc * _mesh_period(model, p, w, coords)
-        return ta, xa, _mode_entering(model, p, w, ta, xa, 1e-9 * _mesh_period(model, p, w, coords))
+            ta = t0 + n * ncyc * t_cycle
+        return ta, xa, _mode_entering(model, p, w, ta, xa, 1e-9 * t_cycle)
 
     hist = [_shape(model, ratios, x0)]
     ranges = None
