@@ -36,6 +36,11 @@ class SearchError(MgtoolError, ValueError):
     """A search (critical value, inversion) cannot proceed: no sign change, bad range, ..."""
 
 
+class PoorFitWarning(UserWarning):
+    """An energy fit of the TSPDR margins is poor (``fit_quality`` in the
+    JSON): the margins taken from it mean little."""
+
+
 class Interrupted(KeyboardInterrupt):
     """The run was stopped by a signal (Ctrl-C, SIGTERM); ``message`` says
     what was saved and how to go on, ``signum`` the signal (exit 128 + signum)."""

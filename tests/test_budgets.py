@@ -156,12 +156,21 @@ def test_search_messages_carry_units():
     assert explain(cv, 60, 150) == cv.message  # without units: the library's own message
 
 
+@pytest.mark.filterwarnings("always::mgtool.errors.PoorFitWarning")  # the suite turns warnings into errors
 def test_margins_warn_on_a_poor_fit(capsys, tmp_path):
     js = tmp_path / "m.json"
     assert main(["margins", "--model", "two_stage_reducer", "--mesh", "mesh2", "--json", str(js),
                  "--no-progress"]) == 0
-    out = capsys.readouterr().out
-    assert "warning: the double-pair energy fit is poor" in out and "rms log residual" in out
-    assert "kg m^2" in out and "[1] (Eq. 9)" in out
+    cap = capsys.readouterr()
+    out, err = cap.out, cap.err
+    # one `mgtool: warning:` line on stderr (README), not in the result lines
+    warn = [ln for ln in err.splitlines() if "energy fit is poor" in ln]
+    assert len(warn) == 1 and warn[0].startswith("mgtool: warning: the double-pair energy fit is poor"), err
+    assert "PoorFitWarning" in warn[0] and "poor" not in out
+    assert "rms log residual" in out and "kg m^2" in out and "[1] (Eq. 9)" in out
     q = json.loads(js.read_text())["fit_quality"]["double"]
     assert q["poor"] is True and "0.3" in q["criterion"] and q["residual"] > 0.3
+    # kept with --quiet (docs/cli.md: warnings are mgtool's own lines on stderr)
+    assert main(["margins", "--model", "two_stage_reducer", "--mesh", "mesh2", "--quiet"]) == 0
+    cap = capsys.readouterr()
+    assert cap.out == "" and "mgtool: warning: the double-pair energy fit is poor" in cap.err

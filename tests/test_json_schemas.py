@@ -33,6 +33,11 @@ CASES = {
     "modal": ("modal", []),
     "modal_inversion": ("modal", ["--target-frequency", "5000", "--stiffness", "mean"]),
     "spectrum": ("spectrum", ["--cycles", "1", "--harmonics", "4"]),
+    # the per-mesh document: a train of two meshes, and one named mesh
+    "spectrum_train": ("spectrum", ["--model", "two_stage_reducer", "--harmonics", "4"]),
+    "spectrum_mesh": ("spectrum", ["--mesh", "mesh", "--harmonics", "4"]),
+    "modal_grid": ("modal", ["--stiffness-grid", "single,double"]),
+    "margins_train": ("margins", ["--model", "two_stage_reducer", "--mesh", "mesh2"]),
     "periodic": ("periodic", ["--transient", "5"]),
     "continue": ("continue", ["--param", "J_l", "--range", "3e-4:4e-4", "--max-steps", "2"]),
     "sweep": ("sweep", ["--model", "gear_rattle_1dof", "--grid", "T_drag=1,2", "--workers", "1",

@@ -2,8 +2,9 @@
 from __future__ import annotations
 
 import math
+import warnings
 
-from ..errors import Interrupted, MgtoolError, ParameterError, repeated
+from ..errors import Interrupted, MgtoolError, ParameterError, PoorFitWarning, repeated
 from .common import _common, _setup, int_at_least, parse_pair, positive_float, register
 from .common import unit_interval as _unit_interval
 
@@ -12,7 +13,7 @@ from .common import unit_interval as _unit_interval
 #: about two minutes on two cores before the searches start
 MAX_SCAN = 400
 
-#: an energy fit is reported as poor (a warning in the lines, ``fit_quality``
+#: an energy fit is reported as poor (a PoorFitWarning line, ``fit_quality``
 #: in the JSON) when its rms log residual exceeds this (the log of the
 #: extrema's energies scatters by more than a factor e^0.3 = 1.35 about the
 #: fitted exponential) or when it grows (decay <= 0: no decaying motion)
@@ -135,10 +136,10 @@ def cmd_margins(args):
         if fit is not None:
             print(f"  {label}-pair energy fit: decay {fit.decay:.6g} 1/s over {len(fit.points)} extrema, "
                   f"rms log residual {fit.residual:.3g} [1]")
-            if quality[label]["poor"]:
-                print(f"  warning: the {label}-pair energy fit is poor ({quality[label]['why']}): the margins "
-                      f"from it ({', '.join(f'eta_{k}' for k in quality[label]['margins']) or 'none'}) "
-                      f"mean little")
+            if quality[label]["poor"]:  # one `mgtool: warning:` line on stderr, kept with --quiet
+                warnings.warn(f"the {label}-pair energy fit is poor ({quality[label]['why']}): the margins "
+                              f"from it ({', '.join(f'eta_{k}' for k in quality[label]['margins']) or 'none'}) "
+                              f"mean little", PoorFitWarning, stacklevel=1)
     for n in mg.notes:
         print(f"  note: {n}")
     if args.json:
