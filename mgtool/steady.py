@@ -916,22 +916,24 @@ def _newton(smap, p, w, coords, y, J0, tol, max_iter, options, rebuild_first=Fal
 MAX_TOL = 1e-2
 
 
-def check_recording(model, options: SolverOptions, cycles: int, what: str) -> None:
+def check_recording(model, options: SolverOptions, cycles: int, what: str, per: int = 1,
+                    unit: str = "cycles") -> None:
     """Refuse, before any work, analysed cycles whose recorded samples would
     exceed :data:`mgtool.spectrum.MEMORY_BUDGET`: ``points_per_period``
     samples per cycle (plus both sides of every event, counted as 5 % more)
     of :func:`mgtool.spectrum.bytes_per_sample` each (0.2 MB per cycle for
     paper_4dof, measured; a period-k motion records k times more); ``what``
-    names the option and its value in the message."""
+    names the option and its value in the message.  ``cycles`` counts
+    ``unit`` of ``per`` mesh cycles each (a train's sections: train periods)."""
     from .spectrum import MEMORY_BUDGET, bytes_per_sample
-    per_cycle = 1.05 * options.points_per_period * bytes_per_sample(model.nx)
+    per_cycle = 1.05 * options.points_per_period * bytes_per_sample(model.nx) * per
     top = int(MEMORY_BUDGET // per_cycle)
     if cycles > top:
-        samples = 1.05 * options.points_per_period * cycles
+        samples = 1.05 * options.points_per_period * cycles * per
         raise ParameterError(
             f"{what} would record ~{samples:.3g} samples of {model.nx} states "
-            f"(~{cycles * per_cycle / 1e9:.3g} GB); at most {top} cycles fit the {MEMORY_BUDGET / 1e9:g} GB "
-            f"memory budget at points_per_period = {options.points_per_period}: analyse fewer cycles")
+            f"(~{cycles * per_cycle / 1e9:.3g} GB); at most {top} {unit} fit the {MEMORY_BUDGET / 1e9:g} GB "
+            f"memory budget at points_per_period = {options.points_per_period}: analyse fewer {unit}")
 
 
 def check_tolerance(name: str, v) -> None:

@@ -31,6 +31,11 @@ from mgtool.errors import ParameterError
     (["spectrum", "--lines", "0"], ["--lines", "0", ">= 1"]),
     (["spectrum", "--lines", "5"], ["--lines 5", "--mesh mesh"]),
     (["spectrum", "--train-periods", "2"], ["--train-periods 2", "one mesh"]),
+    # a train's sections are train periods: --cycles counts them, its budget too
+    (["simulate", "--model", "two_stage_reducer", "--cycles", "1000"],
+     ["--cycles 1000 (1000 train periods of 30 mesh cycles)", "at most 215 train periods"]),
+    (["spectrum", "--model", "two_stage_reducer", "--cycles", "9"], ["--cycles 9", "--train-periods"]),
+    (["spectrum", "--mesh", "mesh", "--cycles", "2"], ["--cycles 2", "--train-periods"]),
     (["critical", "--scan", "100000"], ["--scan 100000", "at most 400"]),
     (["critical", "--margins", "A,A"], ["--margins 'A,A'", "more than once"]),
     (["critical", "--margins", "A,E"], ["--margins 'A,E'", "unknown", "E"]),
@@ -73,7 +78,21 @@ def test_largest_documented_uses_still_run(capsys):
     from mgtool.cli.simulate import check_cycles
     from mgtool.loading import load_model
     from mgtool.simulate import SolverOptions
-    check_cycles(load_model("paper_4dof"), SolverOptions(), 9000)  # ~1.9 GB by the estimate: accepted
+    m = load_model("paper_4dof")
+    check_cycles(m, m.default_params(), SolverOptions(), 9000)  # ~1.9 GB by the estimate: accepted
+    t = load_model("two_stage_reducer")
+    check_cycles(t, t.default_params(), SolverOptions(), 215)  # 215 train periods = 6450 mesh cycles
+
+
+def test_train_spectrum_lists_the_lines_asked_on_the_terminal(capsys):
+    assert main(["spectrum", "--model", "two_stage_reducer", "--lines", "8", "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    # per mesh: its header, then 8 lines in rows of 6
+    rows = out.splitlines()
+    for name in ("mesh1", "mesh2"):
+        i = next(k for k, ln in enumerate(rows) if ln.startswith(f"{name}: f = "))
+        listed = rows[i + 1].split(": ")[1:] + rows[i + 2].split(": ")[1:]
+        assert len(listed) == 8, rows[i:i + 3]
 
 
 def test_continuation_library_refuses_a_step_beyond_the_range():

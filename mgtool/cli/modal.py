@@ -227,6 +227,7 @@ def cmd_spectrum(args):
                                  f"or --mesh NAME); model {model.name!r} has one mesh: give --mesh "
                                  f"{model.meshes[0].name} or leave {opt} out")
     args.points_per_period = 512 if args.points_per_period is None else args.points_per_period
+    args.cycles = 4 if args.cycles is None else args.cycles
     _check_spectrum_budget(model, args.cycles, max(64, args.harmonics), args.points_per_period,
                            f"--cycles {args.cycles}, --harmonics {args.harmonics}, "
                            f"--points-per-period {args.points_per_period}")
@@ -301,7 +302,12 @@ def _order_spectrum(args, model, p, opts):
         raise ParameterError(f"--points-per-period {args.points_per_period}: applies to the spectrum of one "
                              f"mesh over mesh periods; the spectrum in orders of a train plots 64 points per "
                              f"cycle: leave it out")
+    if args.cycles is not None:
+        raise ParameterError(f"--cycles {args.cycles}: applies to the spectrum of one mesh over mesh periods; "
+                             f"the spectrum in orders of a train (several meshes, or --mesh NAME) runs over "
+                             f"whole train periods: give --train-periods N instead")
     args.train_periods = 1 if args.train_periods is None else args.train_periods
+    shown = 6 if args.lines is None else args.lines  # on the terminal; the JSON lists 20 by default
     args.lines = 20 if args.lines is None else args.lines
     tp = model.train_period(p, operating_speed(model, p))
     cycles = tp.section_cycles * args.train_periods
@@ -333,7 +339,9 @@ def _order_spectrum(args, model, p, opts):
             "lines": sp.lines(args.lines)}
         print(f"{sp.mesh}: f = {sp.frequency():.6g} Hz, mean {sp.mean:.6g} N, off its harmonics "
               f"{sp.sideband_share():.3f} of the fluctuation energy; largest lines [N]:")
-        print("  " + "  ".join(f"{ln['label']}: {ln['amplitude']:.4g}" for ln in sp.lines(6)))
+        listed = sp.lines(shown)
+        for i in range(0, len(listed), 6):
+            print("  " + "  ".join(f"{ln['label']}: {ln['amplitude']:.4g}" for ln in listed[i:i + 6]))
     if args.json:
         write_json(data, args.json)
     if args.plot:
@@ -372,7 +380,9 @@ def add(sub, common):
     sp = sub.add_parser("spectrum", help="line spectrum of the steady mesh force over whole mesh periods")
     common(sp)
     sp.add_argument("--plot", metavar="PATH.png", help="mesh force in time and frequency domain")
-    sp.add_argument("--cycles", type=int_at_least(1), default=4, help="mesh cycles analysed (default 4)")
+    sp.add_argument("--cycles", type=int_at_least(1), default=None,
+                    help="mesh cycles analysed (default 4; one mesh only: a train or --mesh runs over "
+                         "--train-periods)")
     sp.add_argument("--points-per-period", type=int_at_least(8), default=None,
                     help="uniform samples per mesh period of the time-domain plot (default 512; one mesh "
                          "only); the lines are Fourier integrals on a grid fine enough for the highest "
@@ -386,5 +396,6 @@ def add(sub, common):
     sp.add_argument("--train-periods", type=int_at_least(1), default=None,
                     help="train periods analysed for a train of several meshes or --mesh (default 1)")
     sp.add_argument("--lines", type=int_at_least(1), default=None,
-                    help="largest lines listed per mesh, for a train or --mesh (default 20)")
+                    help="largest lines listed per mesh, for a train or --mesh (default: 20 in the JSON, "
+                         "6 on the terminal)")
     sp.set_defaults(func=cmd_spectrum)

@@ -11,10 +11,15 @@ from .common import _hint_suffix, _setup, int_at_least, register
 MAX_RUN_IN = 1_000_000
 
 
-def check_cycles(model, opts, cycles: int, option: str = "--cycles") -> None:
-    """:func:`mgtool.steady.check_recording` for ``--cycles``."""
-    from ..steady import check_recording
-    check_recording(model, opts, cycles, f"{option} {cycles}")
+def check_cycles(model, p, opts, cycles: int, option: str = "--cycles") -> None:
+    """:func:`mgtool.steady.check_recording` for ``--cycles``: steady-state
+    sections, one mesh cycle each, or for a train of several meshes one
+    train period (:func:`mgtool.steady.train_section_cycles` mesh cycles)."""
+    from ..motor import operating_speed
+    from ..steady import check_recording, train_section_cycles
+    per = train_section_cycles(model, p, operating_speed(model, p)) if len(model.meshes) > 1 else 1
+    what = f"{option} {cycles}" + (f" ({cycles} train periods of {per} mesh cycles)" if per > 1 else "")
+    check_recording(model, opts, cycles, what, per, "train periods" if per > 1 else "cycles")
 
 
 def cmd_simulate(args):
@@ -25,7 +30,7 @@ def cmd_simulate(args):
         raise ParameterError(f"--max-periods {args.max_periods} is outside the allowed range 1..{MAX_RUN_IN} "
                              f"(mesh cycles of run-in, ~1 ms each: the limit is about 20 min)")
     model, p, opts = _setup(args)
-    check_cycles(model, opts, args.cycles)
+    check_cycles(model, p, opts, args.cycles)
     with activity("simulate: steady state", enabled=not args.no_progress):
         ss = steady_state(model, p, opts, analyse_periods=args.cycles, max_periods=args.max_periods)
     data = steady_dict(model, ss)
@@ -57,9 +62,11 @@ def add(sub, common):
     common(sp)
     sp.add_argument("--plot", metavar="PATH.png", help="phase orbit of the reduced twist and mesh force")
     sp.add_argument("--cycles", type=int_at_least(1), default=3,
-                    help="mesh cycles analysed after the run-in (default 3; at most what fits 2 GB of "
-                         "recorded samples, ~10,000 for paper_4dof)")
+                    help="mesh cycles analysed after the run-in, for a train of several meshes train "
+                         "periods (default 3; at most what fits 2 GB of recorded samples, 9,688 for "
+                         "paper_4dof)")
     sp.add_argument("--max-periods", type=int_at_least(1), default=3000,
-                    help="mesh cycles of run-in at most before giving up (default 3000, at most 1,000,000)")
+                    help="mesh cycles (a train: train periods) of run-in at most before giving up "
+                         "(default 3000, at most 1,000,000)")
     sp.add_argument("--save-params", metavar="FILE.toml", help="write the parameter set used")
     sp.set_defaults(func=cmd_simulate)
