@@ -68,6 +68,9 @@ def used_parameters(model) -> dict[str, bool]:
     exprs = [ca.SX(e) for pair in extra for e in pair]
     if model.builder.reference_speed is not None:
         exprs.append(ca.SX(model.builder.reference_speed))
+    # the gear data checked per parameter set (a tooth count given only as
+    # ``teeth_b`` sets the train period and must match the radii)
+    exprs += [ca.SX(e) for m in model.meshes for e in (m.teeth, m.teeth_b) if e is not None]
     for i, n in enumerate(names):
         if not used[i]:
             used[i] = any(ca.depends_on(e, P[n]) for e in exprs)

@@ -47,7 +47,7 @@ import scipy.linalg as sla
 from scipy.optimize import brentq, linear_sum_assignment
 
 from .errors import ModelError, ParameterError, SearchError
-from .model import ND
+from .model import ND, static_contact_search
 from .params import ParameterSet
 
 #: stiffness keywords accepted by :func:`mesh_stiffness`
@@ -245,8 +245,8 @@ def _equilibrium(model, p, w, t, ks):
 
     Gauss-Newton on the accelerations with minimum-norm steps (a rigid-body
     rotation stays undetermined and is left at its minimum-norm value),
-    first in drive-side contact, then in back-side contact; the contact
-    state found must be the one assumed.  Converged when the residual is
+    with each mesh on a flank (:func:`mgtool.model.static_contact_search`);
+    the contact state found must be the one assumed.  Converged when the residual is
     below ``1e-9`` of the largest single acceleration term scale (relative,
     so tiny inertias do not defeat it)."""
     n = model.nx // 2
@@ -255,34 +255,42 @@ def _equilibrium(model, p, w, t, ks):
     d = np.array(model.initial_mode(x0, p, t, w), float)
     for j, k in enumerate(ks):
         d[ND * j + 3] = k
-    last = None
-    for contact in ((1, -1) if model.meshes else (1,)):
-        d[2::ND] = contact
+    last = [None]
+
+    def attempt(contact):
+        dc = d.copy()
+        dc[2::ND] = contact
         x = x0.copy()
         for _ in range(30):
-            acc = np.array(model.f_ode(t, x, pv, d, w)).ravel()[n:]
-            Aqq = np.array(model.f_jac(t, x, pv, d, w))[n:, :n]
+            acc = np.array(model.f_ode(t, x, pv, dc, w)).ravel()[n:]
+            Aqq = np.array(model.f_jac(t, x, pv, dc, w))[n:, :n]
             dq = np.linalg.lstsq(Aqq, -acc, rcond=None)[0]
             x[:n] += dq
             if np.max(np.abs(dq)) <= 1e-13 * max(1.0, float(np.max(np.abs(x[:n])))):
                 break
-        acc = np.array(model.f_ode(t, x, pv, d, w)).ravel()[n:]
-        Aqq = np.array(model.f_jac(t, x, pv, d, w))[n:, :n]
+        acc = np.array(model.f_ode(t, x, pv, dc, w)).ravel()[n:]
+        Aqq = np.array(model.f_jac(t, x, pv, dc, w))[n:, :n]
         ref = float(np.max(np.abs(Aqq))) * max(float(np.max(np.abs(x[:n]))), 1e-12) + 1e-300
-        last = float(np.max(np.abs(acc))) / ref
+        last[0] = float(np.max(np.abs(acc))) / ref
+        if last[0] > 1e-9:
+            return None, None
         dd = model.initial_mode(x, p, t, w)
         if model.meshes:  # no load through a mesh (T_l = 0): its flank just touches, in the contact assumed
-            g = model.eval_guards(t, x, p, d, w)[0]
-            touching = np.abs(g[2::4] if contact == 1 else g[3::4]) < 1e-15
-            dd[2::ND] = np.where(touching, contact, dd[2::ND])
-        if not model.meshes or np.all(dd[2::ND] == contact):
-            if last > 1e-9:
-                break
-            d[0::ND], d[1::ND] = dd[0::ND], dd[1::ND]
-            x.setflags(write=False), d.setflags(write=False)
-            return x, d
+            c = np.asarray(contact)
+            g = model.eval_guards(t, x, p, dc, w)[0]
+            touching = np.abs(np.where(c == 1, g[2::4], g[3::4])) < 1e-15
+            dd[2::ND] = np.where(touching, c, dd[2::ND])
+        dc[0::ND], dc[1::ND] = dd[0::ND], dd[1::ND]
+        return (x, dc), dd[2::ND]
+
+    found = static_contact_search(len(model.meshes), attempt) if model.meshes else attempt(())[0]
+    if found is not None:
+        x, dc = found
+        x.setflags(write=False), dc.setflags(write=False)
+        return x, dc
+    last = last[0]
     raise ModelError(f"model {model.name!r}: no static equilibrium with the mesh stiffness frozen at "
-                     f"{ks} N/m in drive- or back-side contact (relative residual {last:.3g}); "
+                     f"{ks} N/m with each mesh on its drive or back flank (last relative residual {last:.3g}); "
                      f"is the load zero or the operating point unstable?")
 
 

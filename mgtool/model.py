@@ -175,6 +175,52 @@ def _literal(expr) -> float | None:
     return float(ca.DM(e)) if e.is_constant() else None
 
 
+#: relative mismatch of the speed ratios around a closed loop above which
+#: the train cannot turn (round-off of the radii's products: ~1e-16)
+LOOP_RATIO_TOL = 1e-9
+
+#: meshes up to which a static equilibrium tries every combination of flanks
+#: (2^10 linear solves) after the guided tries
+STATIC_CONTACT_MESHES = 10
+
+
+def static_contact_search(n_meshes: int, attempt):
+    """The loaded flank of every mesh at a static equilibrium.
+
+    ``attempt(c)`` solves the statics with mesh ``j`` in contact ``c[j]``
+    (``DRIVE`` or ``BACK``) and returns ``(result, implied)``: the solution
+    and the contact of every mesh its twists imply (``None`` where the solve
+    failed).  Tried in turn: every mesh on its drive flank, the sides a try
+    implies (a mesh declared from its driven gear, or a reversed stage, runs
+    on its back flank; a mesh left within its backlash moves to its other
+    flank), every mesh on its back flank (a reversed load), then every
+    combination (up to :data:`STATIC_CONTACT_MESHES` meshes).  Returns the
+    first result whose implied contact is the one assumed, or ``None``."""
+    import itertools
+    n = n_meshes
+    pending = [(DRIVE,) * n, (BACK,) * n]
+    rest = itertools.product((DRIVE, BACK), repeat=n) if n <= STATIC_CONTACT_MESHES else iter(())
+    tried = set()
+    while True:
+        c = pending.pop(0) if pending else next(rest, None)
+        if c is None:
+            return None
+        if c in tried:
+            continue
+        tried.add(c)
+        result, implied = attempt(c)
+        if implied is None:
+            continue
+        implied = tuple(int(v) for v in implied)
+        if implied == c:
+            return result
+        pending.insert(0, tuple(-c[j] if implied[j] == SEPARATED else implied[j] for j in range(n)))
+
+
+#: the most teeth a gear may have (the largest ring gears have a few hundred)
+MAX_TEETH = 100_000
+
+
 def gear_tooth_counts(name: str, r_a: float, r_b: float, teeth: float, teeth_b: float | None,
                       model: str = "?") -> tuple[int, int]:
     """Tooth counts ``(z_a, z_b)`` of a mesh from its numeric gear data.
@@ -198,8 +244,9 @@ def gear_tooth_counts(name: str, r_a: float, r_b: float, teeth: float, teeth_b: 
     for label, z in (("teeth", teeth), ("teeth_b", teeth_b)):
         if z is None:
             continue
-        if not (math.isfinite(z) and z >= 1):
-            raise ModelError(f"{where}: tooth count {label} = {z:g} must be a whole number >= 1")
+        if not (math.isfinite(z) and 1 <= z <= MAX_TEETH):
+            raise ModelError(f"{where}: tooth count {label} = {z:g} must be a whole number in 1..{MAX_TEETH:,} "
+                             f"(a mesh cycle is 1 / teeth of a revolution: more teeth only cost time)")
         if not _whole(z):
             raise ModelError(f"{where}: tooth count {label} = {z:g} is fractional; "
                              f"a gear has a whole number (>= 1) of teeth")
@@ -207,6 +254,9 @@ def gear_tooth_counts(name: str, r_a: float, r_b: float, teeth: float, teeth_b: 
     ratio_r = r_b / r_a
     if teeth_b is None:
         zb = teeth * ratio_r
+        if not (math.isfinite(zb) and zb <= MAX_TEETH):
+            raise ModelError(f"{where}: the driven gear's tooth count teeth * r_b / r_a = {zb:.6g} is outside "
+                             f"1..{MAX_TEETH:,}")
         z_b = int(round(zb))
         if z_b < 1 or abs(zb - z_b) > GEAR_RATIO_RTOL * z_b:
             raise ModelError(
@@ -553,6 +603,15 @@ class Symbols:
     values: dict  # the outputs built so far
 
 
+def check_call(model, p, what: str) -> None:
+    """Refuse, before any work, a ``model`` that is not a built model or a
+    ``p`` that is not its parameter set (``what`` names the function)."""
+    if not isinstance(model, HybridModel):
+        raise ParameterError(f"{what}: model must be a built model (mgtool.load_model(NAME) or a "
+                             f"ModelBuilder's build()), got {type(model).__name__} {model!r:.60}")
+    model._param_vector(p)
+
+
 class HybridModel:
     """A built model: CasADi equations, modes, guards and outputs.
 
@@ -608,6 +667,15 @@ class HybridModel:
             raise ModelError(f"model {self.name!r}: bodies {missing} are not connected "
                              f"to the reference body {self.builder.reference!r}")
         self.ratio_expr = g
+        # a closed loop (two paths between two bodies: a split torque path, an
+        # idler's two meshes into one shaft line) must give every body one
+        # speed ratio; each element's relative mismatch, checked per parameter
+        # set (check_params): a shaft twist is phi_a - phi_b, so a mismatch
+        # would wind it up without limit and be silently dropped
+        self._loop_names = [("shaft " + s.name) for s in self.shafts] + [("mesh " + m.name) for m in self.meshes]
+        self._loop_ends = [(a, bb) for a, bb, _ in edges]
+        self._loop_expr = ca.vertcat(*[(g[bb] - g[a] * (1.0 if m is None else m.r_a / m.r_b)) / g[bb]
+                                       for a, bb, m in edges]) if edges else ca.SX(0, 1)
 
     def _equations(self):
         t, x, d, w = self._t, self._x, self._d, self._w
@@ -747,6 +815,7 @@ class HybridModel:
         gear = [e for m in self.meshes
                 for e in (m.r_a, m.r_b, m.teeth, ca.SX(-1.0) if m.teeth_b is None else m.teeth_b)]
         self.f_gear = ca.Function("gear_data", [self._p], [ca.vertcat(*gear) if gear else ca.SX(0, 1)])
+        self.f_loops = ca.Function("loop_ratio_mismatch", [self._p], [self._loop_expr])
 
     # -- public helpers
     def default_params(self) -> ParameterSet:
@@ -805,6 +874,18 @@ class HybridModel:
             vals = np.array(self.f_checks(pv)).ravel()
             for c, v in zip(self._checks, vals):
                 c.test(float(v), self.name)
+        loops = np.array(fast(self.f_loops, self)(pv)).ravel()
+        bad = np.flatnonzero(~(np.abs(loops) <= LOOP_RATIO_TOL))
+        if bad.size:
+            j = int(bad[np.argmax(np.abs(np.nan_to_num(loops[bad], nan=np.inf)))])
+            a, b = self._loop_ends[j]
+            g = self.ratios(p)
+            raise ModelError(
+                f"model {self.name!r}: the speed ratios around a closed loop disagree at "
+                f"{self._loop_names[j]} ({a!r} to {b!r}): by the other path {b!r} turns at {g[b]:.12g} "
+                f"times the reference speed, by this element at {g[b] * (1.0 - loops[j]):.12g} (relative "
+                f"mismatch {loops[j]:.3g}); every path between two bodies must give the same ratio (tooth "
+                f"counts / base radii), else the train cannot turn")
         self.tooth_counts(p)
 
     def tooth_counts(self, p: ParameterSet, check: bool = True) -> list[tuple]:
@@ -1031,9 +1112,23 @@ class HybridModel:
     def mode_name(self, d) -> str:
         parts = []
         for j, m in enumerate(self.meshes):
-            parts.append(f"{m.name}:{m.phases[int(d[ND*j+1])].name}/"
-                         f"{CONTACT_NAMES[int(d[ND*j+2])]}")
+            ph, ct = d[ND * j + 1], d[ND * j + 2]
+            # (a state gone non-finite is named, not an IndexError of the error path)
+            phase = m.phases[int(ph)].name if math.isfinite(ph) and 0 <= int(ph) < len(m.phases) else f"phase {ph}"
+            contact = CONTACT_NAMES.get(int(ct), f"contact {ct}") if math.isfinite(ct) else f"contact {ct}"
+            parts.append(f"{m.name}:{phase}/{contact}")
         return ",".join(parts) or "single-mode"
+
+    def far_parameters(self, p: ParameterSet, factor: float = 1e6) -> str:
+        """The parameters of ``p`` more than ``factor`` away from their
+        defaults (for the message of a computation that overflowed), as
+        ``"NAME = VALUE UNIT (default D)"``, or ``""``."""
+        out = []
+        for spec in self.parameters:
+            v, d0 = p[spec.name], spec.default
+            if d0 and v and not (abs(d0) / factor <= abs(v) <= abs(d0) * factor):
+                out.append(f"{spec.name} = {v:g} {spec.unit} (default {d0:g})")
+        return ", ".join(out)
 
     def active_guards(self, d):
         """Guards of mode ``d``: list of ``(index, direction, kinds, new_d)``.

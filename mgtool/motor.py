@@ -256,9 +256,11 @@ def _load_ranges(model, w, R, lo, hi, p) -> str:
         F = ca.Function("Rd", [w, b._p], [R, dR])
         # a stable operating point needs R(lo) >= 0 >= R(hi) (torque falls with speed)
         ends = []
+        p0 = ca.DM(pv)
+        p0[i] = 0.0  # linear in it: the root from the balance at 0, not p - R / R' (which cancels at 1e30)
         for ww, want in ((lo, +1), (hi, -1)):
-            rv, dv = (float(v) for v in F(ww, pv))
-            ends.append((p[spec.name] - rv / dv, want * dv) if dv != 0 else None)
+            rv, dv = (float(v) for v in F(ww, p0))
+            ends.append((-rv / dv, want * dv) if dv != 0 else None)
         if None in ends:
             continue
         big = max(abs(v) for v, _ in ends)

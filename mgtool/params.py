@@ -35,6 +35,7 @@ import functools
 import math
 import operator
 import re
+import stat
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -573,11 +574,23 @@ class ParameterSet(Mapping[str, float]):
         if path.is_dir():
             raise ParameterError(f"parameter file {path} is a directory, not a TOML file")
         try:
-            raw = path.read_bytes()
+            st = path.stat()
+            if not stat.S_ISREG(st.st_mode):  # a device, a FIFO: reading could never end
+                raise ParameterError(f"parameter file {path} is not a regular file (a device, pipe or "
+                                     f"socket); give a TOML file")
+            if st.st_size > MAX_PARAM_FILE:
+                raise ParameterError(f"parameter file {path} is {st.st_size:,} bytes; at most "
+                                     f"{MAX_PARAM_FILE:,} are read (a parameter table is a few kB)")
+            with open(path, "rb") as f:
+                raw = f.read(MAX_PARAM_FILE + 1)
         except FileNotFoundError:
             raise ParameterError(f"parameter file {path} does not exist") from None
         except OSError as e:
             raise ParameterError(f"parameter file {path} cannot be read: {e.strerror}") from None
+        if len(raw) > MAX_PARAM_FILE:
+            raise ParameterError(f"parameter file {path} grew past {MAX_PARAM_FILE:,} bytes while read")
+        if raw.startswith(b"\xef\xbb\xbf"):  # the byte-order mark some editors write: not TOML, but harmless
+            raw = raw[3:]
         try:
             text = raw.decode("utf-8")
         except UnicodeDecodeError as e:
@@ -592,6 +605,10 @@ class ParameterSet(Mapping[str, float]):
             return self.replace(**table)
         except ParameterError as e:
             raise ParameterError(f"parameter file {path}: {e}") from None
+
+
+#: the largest parameter file read (bytes)
+MAX_PARAM_FILE = 1_000_000
 
 
 def _params_table(data: dict, names: Sequence[str], path: Path) -> dict:

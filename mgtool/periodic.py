@@ -160,9 +160,10 @@ class PeriodicOrbit:
     x: np.ndarray = field(repr=False, default=None)
     d: np.ndarray = field(repr=False, default=None)
     stats: dict = field(default_factory=dict)
+    start: str = ""  # where Newton started (the static equilibrium after N cycles, or a given state)
 
     def as_dict(self) -> dict:
-        return {"model": self.model_name, "w_ref": self.w_ref, "k": self.k,
+        return {"model": self.model_name, "w_ref": self.w_ref, "k": self.k, "start": self.start,
                 "period": self.period, "section": dict(zip(self.coordinate_names, map(float, self.y))),
                 "floquet": self.floquet.as_dict(), "residual": self.residual,
                 "newton_iterations": self.iterations, "residual_history": list(self.history),
@@ -429,7 +430,9 @@ class PeriodicSolver:
                  "steps": self.sim.steps, "sensitivity_segments": self.segments}
         return PeriodicOrbit(m.name, p, w, k_user, y.copy(), self.section_state(p, y, w), T,
                              self.coordinate_names, M, J, fl, err, len(hist) - 1, tuple(hist),
-                             info, jump, ts, xs, ds, stats)
+                             info, jump, ts, xs, ds, stats,
+                             "a given section state" if start is not None else
+                             f"the static equilibrium after {transient_cycles} mesh cycle(s)")
 
 
 def shoot(model, p: ParameterSet, options: SolverOptions = SolverOptions(), **kw) -> PeriodicOrbit:

@@ -5,7 +5,10 @@ CCCOI-RM (Eqs. 6-8): the bodies are split into complementary clusters S and
 A; each cluster is replaced by its centre of inertia, with Eq. (8) mapping a
 body behind a gear mesh to the reference (high-speed) side (angle divided by
 its kinematic ratio ``g``, inertia times ``g^2``); the reduced coordinate is
-the relative displacement ``delta = delta_S - delta_A``.
+the relative displacement ``delta = delta_S - delta_A``.  A speed-prescribed
+body (``kinematic_speed``) is left out of its cluster's weights (its inertia
+enters no equation); a cluster of such bodies only is at their prescribed
+motion, ``delta = 0``.
 
 With ``theta_k = phi_k + g_k w t`` the common rotation cancels, so
 
@@ -49,10 +52,17 @@ def cccoi_rm(model, S: Sequence[str], A: Sequence[str], prefix: str = "reduced")
     """
     S, A = _check_partition(model, S, A)
     sym = model.sym
+    kinematic = {b.name for b in model.bodies if b.kinematic}
 
     def centre(cluster, q):
-        num = sum(sym.inertia[k] * sym.ratio[k] * q[k] for k in cluster)
-        den = sum(sym.inertia[k] * sym.ratio[k] ** 2 for k in cluster)
+        # a speed-prescribed body's inertia enters no equation and its
+        # deviation is 0: it is left out of the weights; a cluster of such
+        # bodies only is at their prescribed motion (0)
+        free = [k for k in cluster if k not in kinematic]
+        if not free:
+            return ca.SX(0.0)
+        num = sum(sym.inertia[k] * sym.ratio[k] * q[k] for k in free)
+        den = sum(sym.inertia[k] * sym.ratio[k] ** 2 for k in free)
         return num / den
 
     out = {}

@@ -32,7 +32,7 @@ import numpy as np
 
 from .errors import SolverError, MgtoolError
 from .fastcall import fast
-from .model import BACK, DRIVE, ND
+from .model import DRIVE, ND, static_contact_search
 from .motor import operating_speed
 from .params import ParameterSet
 
@@ -661,14 +661,23 @@ def _event(t, kind, x, mode, direction, guard=-1, d_after=()):
 
 
 # ------------------------------------------------------------------ steady state
+def overflow_message(model, p: ParameterSet, what: str) -> str:
+    """``what`` is not finite: the message names the parameters far from
+    their defaults (the usual cause) and what to try."""
+    far = model.far_parameters(p)
+    return (f"{what} is not finite (the equations overflow at these parameters)"
+            + (f"; far from the defaults: {far}" if far else "")
+            + "; check the parameter values and units")
+
+
 def static_equilibrium(model, p: ParameterSet, w_ref: float, t0: float = 0.0,
                        mesh_stiffness: float | Sequence[float] | None = None, return_mode: bool = False):
     """Twists at which every body turns at ``g_k w_ref`` with zero acceleration.
 
     The rigid rotation is fixed by putting the driving body of the first mesh
-    at angle 0 (so the motion starts at the start of a mesh cycle).  Meshes
-    are taken in drive-side contact, or back-side contact when the static
-    load reverses.  ``mesh_stiffness`` (N/m, one value or one per mesh)
+    at angle 0 (so the motion starts at the start of a mesh cycle).  Each
+    mesh is on the flank its static load presses (drive or back side:
+    :func:`mgtool.model.static_contact_search`).  ``mesh_stiffness`` (N/m, one value or one per mesh)
     replaces the meshes' stiffness laws by constants (the foci O1, O2 of the phase plane; linearisation).
     With ``return_mode`` the discrete state is returned too."""
     n = model.nx // 2
@@ -681,12 +690,15 @@ def static_equilibrium(model, p: ParameterSet, w_ref: float, t0: float = 0.0,
     d = model.initial_mode(x, p, t0, w_ref)
     if mesh_stiffness is not None:
         d[3::ND] = mesh_stiffness
-    for contact in (DRIVE, BACK):
-        d[2::ND] = contact
+    d0 = d.copy()
 
-        def full(q):
-            xx = x.copy(); xx[unknown] = q
-            return xx
+    def full(q):
+        xx = x.copy(); xx[unknown] = q
+        return xx
+
+    def attempt(contact):
+        d = d0.copy()
+        d[2::ND] = contact
 
         def acc(q):
             return fast(model.f_ode, model)(t0, full(q), pv, d, w_ref).ravel()[n:][unknown]
@@ -712,19 +724,29 @@ def static_equilibrium(model, p: ParameterSet, w_ref: float, t0: float = 0.0,
             # into another stiffness phase: solve again in that phase
             d[0::ND], d[1::ND] = dd[0::ND], dd[1::ND]
         g = model.eval_guards(t0, xx, p, d, w_ref)[0]
-        touching = np.all(np.abs(g[2::4] if contact == DRIVE else g[3::4]) < 1e-15)
-        if touching:  # no load through the mesh: the flank just touches
-            dd[2::ND] = contact
-        if np.all(dd[2::ND] == contact):
-            resid = np.max(np.abs(acc(q))) if len(q) else 0.0
-            if resid > 1e-8 * scale:
-                raise SolverError(f"static equilibrium not found; residual acceleration {resid:.3g} rad/s^2 "
-                                  f"(unbalanced {scale:.3g} rad/s^2 at zero twist)",
-                                  t=t0, mode=model.mode_name(d), state=xx)
-            if mesh_stiffness is not None:
-                dd[3::ND] = mesh_stiffness
-            return (xx, dd) if return_mode else xx
-    raise SolverError("no static equilibrium in drive- or back-side contact (is the load zero?)",
+        c = np.asarray(contact)
+        # no load through a mesh: its flank just touches, in the contact assumed
+        touching = np.abs(np.where(c == DRIVE, g[2::4], g[3::4])) < 1e-15
+        dd[2::ND] = np.where(touching, c, dd[2::ND])
+        resid = np.max(np.abs(acc(q))) if len(q) else 0.0
+        return (xx, dd, d, resid, scale), dd[2::ND]
+
+    found = static_contact_search(len(model.meshes), attempt) if model.meshes else attempt(())[0]
+    if found is not None:
+        xx, dd, d, resid, scale = found
+        if not (np.all(np.isfinite(xx)) and math.isfinite(resid)):
+            raise SolverError(overflow_message(model, p, "the static equilibrium"), t=t0)
+        if resid > 1e-8 * scale:
+            raise SolverError(f"static equilibrium not found; residual acceleration {resid:.3g} rad/s^2 "
+                              f"(unbalanced {scale:.3g} rad/s^2 at zero twist)",
+                              t=t0, mode=model.mode_name(d), state=xx)
+        if mesh_stiffness is not None:
+            dd[3::ND] = mesh_stiffness
+        return (xx, dd) if return_mode else xx
+    far = model.far_parameters(p)
+    raise SolverError("no static equilibrium with each mesh on its drive or back flank "
+                      + (f"(far from the defaults: {far}; check the values and units)" if far else
+                         "(is the load zero?)"),
                       t=t0, mode=model.mode_name(d), state=x)
 
 
@@ -778,13 +800,38 @@ def frozen_equilibria(model, p: ParameterSet, w_ref: float, stiffness, t0: float
     return out
 
 
+#: mesh periods one simulate() call integrates at most (the samples of
+#: each are recorded: ~0.2 MB a period for paper_4dof, 2 GB in all)
+MAX_SIMULATE_CYCLES = 10_000
+
+
 def simulate(model, p: ParameterSet, t_end: float, options: SolverOptions = SolverOptions(), *,
              x0=None, output_events: Sequence[OutputEvent] = (), extra_outputs: dict | None = None) -> Solution:
-    """Transient from the static equilibrium (or ``x0``) over ``[0, t_end]`` s."""
+    """Transient from the static equilibrium (or ``x0``) over ``[0, t_end]`` s.
+
+    ``t_end`` is refused outside ``(0, MAX_SIMULATE_CYCLES mesh periods]``
+    and ``x0`` unless it holds ``model.nx`` finite numbers, before any work."""
+    from .errors import ParameterError
+    from .model import check_call
     wall = _time.perf_counter()
+    check_call(model, p, "simulate")
+    if isinstance(t_end, bool) or not isinstance(t_end, (int, float, np.integer, np.floating)) \
+            or not (math.isfinite(t_end) and t_end > 0):
+        raise ParameterError(f"simulate: t_end = {t_end!r} must be a finite number of seconds > 0")
+    if x0 is not None:
+        x0 = np.asarray(x0, dtype=float)  # (a non-number raises ValueError naming the value)
+        if x0.shape != (model.nx,) or not np.all(np.isfinite(x0)):
+            raise ParameterError(f"simulate: x0 must hold {model.nx} finite numbers (the states "
+                                 f"{', '.join(model.state_names)}), got {x0.shape[0] if x0.ndim == 1 else x0.shape} "
+                                 f"{'with a non-finite one' if x0.shape == (model.nx,) else ''}".rstrip())
     sim = Simulator(model, options, output_events, extra_outputs)
     w = operating_speed(model, p)
-    x = static_equilibrium(model, p, w) if x0 is None else np.asarray(x0, float)
+    pitch = sim._pitch_time(p, w) if model.meshes else None
+    if pitch and t_end > MAX_SIMULATE_CYCLES * pitch:
+        raise ParameterError(f"simulate: t_end = {t_end:g} s is {t_end / pitch:.3g} mesh periods of "
+                             f"{pitch:.4g} s; at most {MAX_SIMULATE_CYCLES:,} are integrated in one call "
+                             f"(~1 ms each, with every sample recorded): simulate in pieces (x0=)")
+    x = static_equilibrium(model, p, w) if x0 is None else x0
     d = model.initial_mode(x, p, 0.0, w)
     run = sim.run(p, x, 0.0, d, w, t_end=t_end)
     stats = {"integrator_calls": sim.calls, "steps": sim.steps, "wall_time": _time.perf_counter() - wall}

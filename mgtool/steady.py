@@ -52,10 +52,10 @@ import numpy as np
 
 from .fastcall import fast
 from .errors import MgtoolError, ParameterError, SolverError
-from .model import DRIVE, BACK, SEPARATED, ND
+from .model import DRIVE, BACK, SEPARATED, ND, check_call
 from .motor import operating_speed
 from .params import ParameterSet
-from .simulate import OutputEvent, Simulator, Solution, SolverOptions, static_equilibrium
+from .simulate import OutputEvent, Simulator, Solution, SolverOptions, overflow_message, static_equilibrium
 from .phaseflow import phase_flow
 
 METHODS = ("newton", "run_in")
@@ -512,6 +512,8 @@ def _expm_batch(A, t=None):
     A = np.asarray(A, float) if t is None else np.asarray(A, float) * np.asarray(t, float)[:, None, None]
     if A.shape[0] == 0:
         return A.copy()
+    if not np.all(np.isfinite(A)):
+        raise FloatingPointError("a linearised stiffness phase is not finite")
     n = A.shape[-1]
     c = np.max(np.abs(A), axis=0)
     rows, cols = c.sum(axis=1), c.sum(axis=0)
@@ -600,8 +602,9 @@ class SteadyState:
         return SectionState(s.twist, s.speed, self.jacobian)
 
     def summary(self, mesh: str | None = None) -> dict:
-        """Mesh-force statistics (N) and separation over the analysed cycles
-        (the first mesh unless ``mesh`` names another)."""
+        """Mesh-force statistics (N) and separation (the teeth out of contact
+        somewhere) over the analysed cycles (the first mesh unless ``mesh``
+        names another)."""
         sol = self.solution
         names = [m.name for m in sol._model.meshes]
         mesh = names[0] if mesh is None else mesh
@@ -619,7 +622,8 @@ class SteadyState:
         return {"min": float(F.min()), "max": float(F.max()),
                 "mean": self.means[f"{mesh}_force"],
                 "rms": math.sqrt(max(self.means[f"{mesh}_force_squared"], 0.0)),
-                "separation": bool(np.any(c != 1))}
+                # teeth out of contact (not a mesh loaded on its back flank throughout)
+                "separation": bool(np.any(c == SEPARATED))}
 
 
 def steady_simulator(model, options: SolverOptions = SolverOptions(),
@@ -985,6 +989,7 @@ def steady_state(model, p: ParameterSet, options: SolverOptions = SolverOptions(
         fundamental period (one cycle for a single mesh).
     """
     wall = _time.perf_counter()
+    check_call(model, p, "steady_state")
     if not model.meshes:
         raise MgtoolError("steady_state needs a model with a gear mesh (the section is a mesh cycle)")
     if method not in METHODS:
@@ -1025,18 +1030,25 @@ def steady_state(model, p: ParameterSet, options: SolverOptions = SolverOptions(
                 x_try = static_equilibrium(model, p, w)
             x0 = x_try  # the run-in's start if this try fails (its Newton's iterate where usable)
             y0 = coords.to_section(x_try, w)
-            J0 = J_try if J_try is not None and np.shape(J_try) == (len(y0), len(y0)) else \
-                linearised_jacobian(model, p, w, coords, ncyc)
-            nres = _newton(smap, p, w, coords, y0, J0, tol, max_newton, options, rebuild_first=J_try is None)
-            runs = smap.calls
-            mu = np.linalg.eigvals(nres.B + np.eye(len(y0)))
-            rho = float(np.max(np.abs(mu))) if mu.size else 0.0
-            if nres.converged and (not nres.orbit_matrix or abs(rho - 1) < CLEAR_MU):
-                # the multipliers from the converged orbit's own matrix (its last
-                # evaluation), not from Broyden's
-                nres.B = smap.jacobian(p, w, coords) - np.eye(len(y0))
-                mu = np.linalg.eigvals(nres.B + np.eye(len(y0)))
-                rho = float(np.max(np.abs(mu))) if mu.size else 0.0
+            try:  # a matrix gone non-finite (overflow at extreme parameters): one clear failure
+                with np.errstate(over="ignore", invalid="ignore"):  # (checked: the error below says it)
+                    J0 = J_try if J_try is not None and np.shape(J_try) == (len(y0), len(y0)) else \
+                        linearised_jacobian(model, p, w, coords, ncyc)
+                    nres = _newton(smap, p, w, coords, y0, J0, tol, max_newton, options,
+                                   rebuild_first=J_try is None)
+                    runs = smap.calls
+                    mu = np.linalg.eigvals(nres.B + np.eye(len(y0)))
+                    rho = float(np.max(np.abs(mu))) if mu.size else 0.0
+                    if nres.converged and (not nres.orbit_matrix or abs(rho - 1) < CLEAR_MU):
+                        # the multipliers from the converged orbit's own matrix (its last
+                        # evaluation), not from Broyden's
+                        nres.B = smap.jacobian(p, w, coords) - np.eye(len(y0))
+                        mu = np.linalg.eigvals(nres.B + np.eye(len(y0)))
+                        rho = float(np.max(np.abs(mu))) if mu.size else 0.0
+            except (FloatingPointError, np.linalg.LinAlgError):
+                raise SolverError(overflow_message(model, p, "the linearised section map"), t=0.0,
+                                  mode=model.mode_name(model.initial_mode(x_try, p, 0.0, w)),
+                                  state=x_try) from None
             origin = "the given start state" if warm else "the static equilibrium"
             if nres.converged and rho < 1.0:
                 res = _analyse(model, p, w, sim, coords, nres.y, ncyc, analyse_periods, tol, options, nres)

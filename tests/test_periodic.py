@@ -225,7 +225,13 @@ def test_cli_periodic(tmp_path, capsys):
         ["mesh:separation", "mesh:contact"]
     assert "stable" in capsys.readouterr().out
     assert main(["periodic", "--k", "0"]) == 2
-    assert main(["periodic", "--transient", "0", "--max-iter", "1"]) == 1  # 0 is bad input (exit 2)
+    # one Newton step from the static equilibrium does not converge: shooting
+    # starts again from the steady state (a period-1 motion), and says so
+    assert main(["periodic", "--transient", "0", "--max-iter", "1", "--json", str(out)]) == 0
+    assert "shooting started from the steady state" in capsys.readouterr().out
+    assert json.loads(out.read_text())["start"].startswith("the steady state")
+    # no period-2 steady state to start from: the failure stands (exit 1; 0 is bad input, exit 2)
+    assert main(["periodic", "--k", "2", "--transient", "0", "--max-iter", "1"]) == 1
     assert "did not converge" in capsys.readouterr().err
 
 

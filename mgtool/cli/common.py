@@ -176,6 +176,11 @@ def check_output_path(path: str, option: str) -> None:
     if option == "--json" and path == "-":
         return
     p = Path(path)
+    try:
+        p.exists()
+    except OSError as e:  # a name too long, a path the system cannot look up
+        raise ParameterError(f"{option} {path[:80]}{'...' if len(path) > 80 else ''}: {e.strerror or e}; "
+                             f"give another file name") from None
     if p.is_dir():
         raise ParameterError(f"{option} {path}: is a directory; give a file name")
     parent = p.parent if str(p.parent) else Path(".")
@@ -249,6 +254,11 @@ def check_output_dir(path: str, option: str) -> None:
     """An output folder: an existing writable folder, or one that can be
     made (its nearest existing ancestor a writable folder)."""
     p = Path(path)
+    try:
+        p.exists()
+    except OSError as e:  # a name too long, a path the system cannot look up
+        raise ParameterError(f"{option} {path[:80]}{'...' if len(path) > 80 else ''}: {e.strerror or e}; "
+                             f"give another folder name") from None
     if p.exists() and not p.is_dir():
         raise ParameterError(f"{option} {path}: exists and is not a directory")
     probe_in = p.absolute()

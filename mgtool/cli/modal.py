@@ -243,7 +243,7 @@ def cmd_spectrum(args):
         "mgtool_version": __version__, "model": model.name, "units": SPECTRUM_UNITS,
         "params": dict(p), "param_units": {k: p.specs[k].unit for k in p},
         "steady_state": {"periodic": ss.periodic, "message": ss.solution.message,
-                         "mesh_cycles_per_period": ss.k_periodic},
+                         "mesh_cycles_per_period": ss.k_periodic * ss.section_cycles},
         "f_mesh": sp.f_base, "period": sp.period, "n_periods": K, "t_start": float(sp.t[0]),
         "samples": len(sp.signal), "mean": sp.mean,
         "mesh_force": {k: summ[k] for k in ("min", "max", "rms")},

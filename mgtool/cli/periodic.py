@@ -3,11 +3,14 @@ Floquet multipliers.
 
 Newton on the mesh-cycle Poincare map (``--k`` mesh cycles for a period-k
 orbit), started from the static equilibrium after ``--transient`` mesh
-cycles.  Prints the period, the section state, the multipliers and the
+cycles; if that does not converge, from the steady state of ``mgtool
+simulate`` when it is a period-k motion (the output says which start).  Prints the period, the section state, the multipliers and the
 verdict; ``--json`` writes them with units.  Exit 1 when shooting does not
 converge (the message says what was tried), 2 for bad input.
 """
 from __future__ import annotations
+
+import dataclasses
 
 from .common import _common, _setup, int_at_least, positive_float, register  # noqa: F401  (_common: the shared options)
 
@@ -70,9 +73,21 @@ def cmd_periodic(args):
     model, p, opts = _setup(args)
     from ..progress import activity
     ps = PeriodicSolver(model, opts)
+    from ..errors import SolverError
     with activity("periodic: shooting", enabled=not args.no_progress):
-        orb = ps.shoot(p, k=args.k, transient_cycles=args.transient, tol=args.tol,
-                       max_iter=args.max_iter)
+        try:
+            orb = ps.shoot(p, k=args.k, transient_cycles=args.transient, tol=args.tol,
+                           max_iter=args.max_iter)
+        except SolverError as first:
+            # the transient's end can be far from the orbit (another basin, a
+            # slow decay): start again on the steady state mgtool simulate
+            # finds, when it is a period-k motion; else the first failure stands
+            orb = dataclasses.replace(
+                _from_steady_state(model, p, opts, ps, args, first),
+                start="the steady state (mgtool simulate's): from the static equilibrium after "
+                      f"{args.transient} mesh cycle(s) Newton did not converge "
+                      f"({' '.join(str(first).split())[:160]})")
+    print(f"shooting started from {orb.start}")
     fl = orb.floquet
     print(f"model {model.name}: period-{orb.k} orbit, T = {orb.period:.12g} s "
           f"({period_cycles(model, orb)}), {orb.iterations} Newton step(s), residual {orb.residual:.2e}")
@@ -90,6 +105,20 @@ def cmd_periodic(args):
     if args.json:
         write_json(periodic_document(orb), args.json)
     return 0
+
+
+def _from_steady_state(model, p, opts, ps, args, first):
+    """Shooting from the section state of the steady state (Newton on the
+    mode-free map, run-in fallback) when that is a periodic motion of
+    ``args.k`` sections; raises ``first`` otherwise."""
+    from ..steady import steady_state
+    try:
+        ss = steady_state(model, p, opts)
+    except Exception:
+        raise first from None
+    if not (ss.periodic and ss.k_periodic == args.k):
+        raise first
+    return ps.shoot(p, k=args.k, start=ss.section_state(), tol=args.tol, max_iter=args.max_iter)
 
 
 @register

@@ -32,6 +32,9 @@ def cmd_sweep(args):
         base.update(assigned)
     model.default_params().replace(**base)  # the constraints (k_min <= k_max, ...): ParameterError now
     compute = tuple(c.strip() for c in args.compute.split(",") if c.strip())
+    twice = repeated(compute)
+    if twice:
+        raise ParameterError(f"--compute {args.compute}: {', '.join(twice)} given more than once")
     axes = tuple(parse_axis(g) for g in args.grid)
     sources = sum(bool(x) for x in (axes, args.points, args.sample))
     if sources != 1:
@@ -50,7 +53,13 @@ def cmd_sweep(args):
             raise ParameterError(f"--sample expects METHOD:N[:SEED] (METHOD lhs or random), got {args.sample!r}") from None
         if method not in SAMPLERS:
             raise ParameterError(f"--sample {args.sample}: method {method!r} unknown; use {' or '.join(SAMPLERS)}")
+        if n < 1 or seed < 0 or len(parts) > 3:
+            raise ParameterError(f"--sample {args.sample}: N must be >= 1 and SEED >= 0 (METHOD:N[:SEED])")
         pairs = [parse_range(v) for v in args.vary]
+        whole = [k for k, _ in pairs if k in model.parameters.names and model.parameters.spec(k).integer]
+        if whole:  # a draw between whole numbers is none of them: refused before any point
+            raise ParameterError(f"--vary {whole[0]}=...: {whole[0]} is a whole number (a tooth count); a "
+                                 f"sample draws real values: give its values with --grid {whole[0]}=A,B,...")
         twice = repeated(k for k, _ in pairs)
         if twice:
             raise ParameterError(f"--vary gives {', '.join(twice)} more than once; give each parameter one range")

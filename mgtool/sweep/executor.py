@@ -46,8 +46,17 @@ def die_with_parent(parent_pid: int | None = None, interval: float = 0.2) -> Non
 
 def _local_init(model_spec, options, parent_pid=None, inherited_fds=()):
     # Ctrl-C in a terminal reaches the whole process group: the parent
-    # handles it (and ends the workers), a worker must not print a traceback
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # handles it (and ends the workers), a worker must not print a traceback;
+    # the parent's SIGTERM (stop_pool) or a signal to the worker itself only
+    # marks it stopping: the point in progress is then not recorded (a signal
+    # inside the solver's call can make it fail, and a 'failed' record is
+    # never recomputed on resume); stop_pool kills a worker that lingers
+    from .point import STOPPING
+
+    def _stopping(signum, frame):
+        STOPPING.set()
+    signal.signal(signal.SIGINT, _stopping)
+    signal.signal(signal.SIGTERM, _stopping)
     die_with_parent(parent_pid)
     # the parent has said which parameters no equation uses: once, not once per worker
     from ..contract import UnusedParameterWarning
@@ -298,3 +307,8 @@ def stop_pool(ex):
             pass
     for p in procs:
         p.join(5)
+        if p.is_alive():  # inside a long point: its record is not wanted anyway
+            try:
+                p.kill()
+            except (OSError, AttributeError):
+                pass

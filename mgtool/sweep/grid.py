@@ -12,6 +12,7 @@ import importlib.util
 import itertools
 import json
 import math
+import stat
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -112,6 +113,10 @@ def parse_axis(text: str) -> Axis:
     return Axis(name, tuple(values), text)
 
 
+#: the largest points file read (bytes): MAX_POINTS rows of a few columns
+MAX_POINTS_FILE = 200_000_000
+
+
 def read_points(path: str | Path) -> tuple[tuple[str, ...], list[tuple[float, ...]]]:
     """Points from a CSV file: a header of parameter names, one point per row (SI).
 
@@ -121,6 +126,12 @@ def read_points(path: str | Path) -> tuple[tuple[str, ...], list[tuple[float, ..
     """
     path = Path(path)
     try:
+        st = path.stat()
+        if path.exists() and not path.is_dir() and not stat.S_ISREG(st.st_mode):
+            raise ParameterError(f"points file {path} is not a regular file (a device, pipe or socket); "
+                                 f"give a CSV file")
+        if st.st_size > MAX_POINTS_FILE:  # a million points of a few columns fit in ~100 MB
+            raise ParameterError(f"points file {path} is {st.st_size:,} bytes; at most {MAX_POINTS_FILE:,}")
         text = path.read_text(encoding="utf-8-sig")
     except FileNotFoundError:
         raise ParameterError(f"points file {path} does not exist") from None

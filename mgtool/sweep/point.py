@@ -22,6 +22,8 @@ from .store import _write_record
 # ------------------------------------------------------------------ one point (worker side)
 _CACHE: dict = {}
 _LOCK = threading.Lock()
+#: set in a local worker by SIGTERM / SIGINT (mgtool.sweep.executor._local_init)
+STOPPING = threading.Event()
 
 
 def _analysis(model_spec: str, options: SolverOptions):
@@ -228,6 +230,11 @@ def compute_run(model_spec: str, options: SolverOptions, tol: float, base: dict,
     out = []
     for i, v in zip(indices, values):
         rec = compute_point(model_spec, options, tol, base, names, v, compute, i, warm)
+        if STOPPING.is_set():
+            # the worker was told to stop while this point ran: a signal can
+            # break the solver's call (recorded as 'failed', never recomputed
+            # on resume); the point is left to the resume instead
+            os._exit(143)
         rec["point"] = dict(zip(names, v))
         if parts is not None:
             _write_record(Path(parts), rec)

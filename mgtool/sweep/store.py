@@ -24,7 +24,7 @@ STEADY_VARS = {
     "mesh_force_max": ("N", "maximum mesh force over the analysed cycles"),
     "mesh_force_mean": ("N", "time mean of the mesh force"),
     "mesh_force_rms": ("N", "rms of the mesh force"),
-    "separation": ("1", "tooth separation in the analysed cycles (flag 0/1)"),
+    "separation": ("1", "tooth separation (teeth out of contact) in the analysed cycles (flag 0/1)"),
     "periodic": ("1", "steady state found mesh-periodic (flag 0/1)"),
     "period": ("s", "period of one mesh cycle of the steady motion"),
     "period_multiple": ("1", "motion repeats after this many mesh cycles"),

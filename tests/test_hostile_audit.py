@@ -1,0 +1,146 @@
+"""Hostile input found by an audit: each case gave a traceback, a message
+naming nothing, a wrong range, a hang or lost sweep points before.  Each is
+now refused or reported in one line naming the parameter and its value."""
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+import time
+
+import pytest
+
+from mgtool.errors import ModelError, ParameterError, SolverError
+from mgtool.loading import load_model
+from mgtool.simulate import simulate, steady_state
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return load_model("paper_4dof")
+
+
+def _mgtool(*args, timeout=60, **kw):
+    return subprocess.run([sys.executable, "-m", "mgtool", *args, "--no-progress"], capture_output=True,
+                          text=True, timeout=timeout, **kw)
+
+
+@pytest.mark.parametrize("name,value", [("U_phase", 1e300), ("R_2", 1e-10), ("c_m", 1e300), ("omega_s", 1e-300)])
+def test_overflowing_parameters_fail_in_one_line_naming_them(paper, name, value):
+    # (U_phase = 1e300: an IndexError in the error path; R_2 = 1e-10:
+    # 'Array must not contain infs or NaNs'; omega_s = 1e-300: 'cannot
+    # convert float NaN to integer')
+    with pytest.raises(SolverError, match=re.escape(f"{name} = {value:g}")) as e:
+        steady_state(paper, paper.params(**{name: value}))
+    assert "default" in str(e.value)
+
+
+def test_overflow_on_the_command_line_is_one_line_exit_1():
+    r = _mgtool("simulate", "--set", "U_phase=1e300")
+    assert r.returncode == 1 and "Traceback" not in r.stderr, r.stderr
+    last = r.stderr.strip().splitlines()[-1]
+    assert last.startswith("mgtool: failed:") and "U_phase = 1e+300 V" in last
+
+
+def test_the_load_range_of_a_huge_load_is_not_cancelled_away(paper):
+    # p - R / R' at T_l = 1e30 gave [-1.4e14, -1.4e14] N m
+    from mgtool.errors import OperatingPointError
+    from mgtool.motor import operating_speed
+    with pytest.raises(OperatingPointError, match=r"T_l in \[0, 103\.039\] N m"):
+        operating_speed(paper, paper.params(T_l=1e30))
+
+
+def test_a_huge_tooth_count_is_refused_at_once(paper):
+    t0 = time.perf_counter()
+    with pytest.raises(ModelError, match=r"teeth = 1e\+15 must be a whole number in 1\.\.100,000"):
+        paper.params(z_1=1e15)  # ran for minutes
+    assert time.perf_counter() - t0 < 5
+
+
+def test_parameter_files_that_are_not_small_regular_files(paper, tmp_path):
+    p0 = paper.default_params()
+    for dev in ("/dev/zero", "/dev/urandom"):  # read until out of memory, SIGTERM ignored
+        if os.path.exists(dev):
+            with pytest.raises(ParameterError, match="not a regular file"):
+                p0.load(dev)
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    with pytest.raises(ParameterError, match="not a regular file"):  # waited for a writer forever
+        p0.load(fifo)
+    big = tmp_path / "big.toml"
+    big.write_text("# pad\n" * 200_000)
+    with pytest.raises(ParameterError, match="at most 1,000,000"):
+        p0.load(big)
+    bom = tmp_path / "bom.toml"  # the byte-order mark some editors write
+    bom.write_bytes(b"\xef\xbb\xbfJ_l = 1e-3\n")
+    assert p0.load(bom)["J_l"] == 1e-3
+
+
+def test_a_points_file_that_is_a_device_is_refused(tmp_path):
+    from mgtool.sweep.grid import read_points
+    with pytest.raises(ParameterError, match="not a regular file"):
+        read_points("/dev/zero")
+
+
+@pytest.mark.parametrize("t_end", [float("inf"), -1.0, 0.0, float("nan"), "1", 1e6])
+def test_simulate_refuses_a_bad_t_end_before_any_work(paper, t_end):
+    # inf hung; -1, nan and 0 returned an empty 'ok' solution; 1e6 ran for minutes
+    t0 = time.perf_counter()
+    with pytest.raises(ParameterError, match="t_end"):
+        simulate(paper, paper.default_params(), t_end)
+    assert time.perf_counter() - t0 < 5
+
+
+def test_library_entry_points_name_a_wrong_argument(paper):
+    p = paper.default_params()
+    with pytest.raises(ParameterError, match="x0 must hold 8 finite numbers"):
+        simulate(paper, p, 1e-3, x0=[0.0, 1.0])
+    with pytest.raises(ParameterError, match="x0 must hold 8 finite numbers"):
+        simulate(paper, p, 1e-3, x0=[float("nan")] * 8)
+    with pytest.raises(ParameterError, match="must be a ParameterSet"):
+        steady_state(paper, None)
+    with pytest.raises(ParameterError, match="must be a ParameterSet"):
+        steady_state(paper, {"J_l": 1e-3})
+    with pytest.raises(ParameterError, match="must be a built model"):
+        steady_state("paper_4dof", p)
+
+
+def test_a_worker_told_to_stop_does_not_record_the_point_in_progress(tmp_path):
+    """An interrupted sweep saved the points in progress as 'failed' (a
+    signal inside the solver's call) and a resume never recomputed them;
+    a stopping worker now exits without writing that record."""
+    code = (
+        "import sys\n"
+        "from mgtool.simulate import SolverOptions\n"
+        "from mgtool.sweep import point\n"
+        "point.STOPPING.set()\n"
+        f"point.compute_run('gear_rattle_1dof', SolverOptions(), 1e-7, (), ('T_drag',), [(1.0,)], "
+        f"('steady',), [0], None, {str(tmp_path)!r})\n"
+        "sys.exit(0)\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 143, r.stderr
+    assert not [f for f in tmp_path.iterdir() if f.suffix == ".json"]
+    # and without the stop the record is written
+    code = code.replace("point.STOPPING.set()\n", "")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    recs = [json.loads(f.read_text()) for f in tmp_path.iterdir() if f.suffix == ".json"]
+    assert len(recs) == 1 and recs[0]["status"] == "ok"
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["sweep", "--sample", "lhs:5:-1", "--vary", "J_l=1e-4:1e-3", "--out", "x.nc"], "--sample lhs:5:-1"),
+    (["sweep", "--sample", "lhs:0", "--vary", "J_l=1e-4:1e-3", "--out", "x.nc"], "--sample lhs:0"),
+    (["sweep", "--sample", "lhs:5", "--vary", "z_1=20:30", "--out", "x.nc"], "--vary z_1"),
+    (["sweep", "--grid", "J_l=1e-4,2e-4", "--compute", "steady,steady", "--out", "x.nc"], "more than once"),
+    (["simulate", "--json", "a" * 300 + ".json"], "--json aaaa"),
+])
+def test_cli_mistakes_name_the_option(argv, needle, tmp_path, capsys, monkeypatch):
+    from mgtool.cli import main
+    monkeypatch.chdir(tmp_path)
+    assert main(argv + ["--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0] and err[0].startswith("mgtool: error:"), err
+    assert list(tmp_path.iterdir()) == []
