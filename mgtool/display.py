@@ -171,15 +171,16 @@ def modal_facts(r):
 
 
 def spectrum_facts(s):
+    unit = s.unit or "(signal unit)"
     rows = [("period", s.period, "s"), ("periods", s.n_periods, ""), ("method", s.method, ""),
-            ("mean", s.mean, "(signal unit)"), ("lines", len(s.freqs), "")]
+            ("mean", s.mean, unit), ("lines", len(s.freqs), "")]
     try:
         n = s.dominant()
         rows += [("dominant harmonic", n, f"x {fmt(s.f_base)} Hz"),
-                 ("its amplitude", float(s.harmonics(n)[n - 1]), "(signal unit)")]
+                 ("its amplitude", float(s.harmonics(n)[n - 1]), unit)]
     except Exception:  # too few lines for a harmonic: left out
         pass
-    return "Spectrum", rows
+    return f"Spectrum of {s.signal_name}" if s.signal_name else "Spectrum", rows
 
 
 def order_spectrum_facts(s):

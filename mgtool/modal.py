@@ -310,6 +310,13 @@ def static_mesh_forces(model, p: ParameterSet, w_ref: float | None = None) -> di
     return {m.name: float(y[f"{m.name}_force"]) for m in model.meshes}
 
 
+#: the stiffest mesh level accepted, relative to the mesh's exact mean
+#: stiffness: the static deflection load / k and the eigenvalues of the other
+#: bodies are lost in 16-digit rounding well before 1e16 times (1e30 N/m
+#: found no static equilibrium, 1e308 no SVD)
+MAX_STIFFNESS_RATIO = 1e10
+
+
 def linearise(model, p: ParameterSet, stiffness: str | float = "mean", t: float = 0.0) -> Linearisation:
     """Exact linearisation about the operating point with frozen mesh stiffness.
 
@@ -346,6 +353,12 @@ def linearise(model, p: ParameterSet, stiffness: str | float = "mean", t: float 
         raise ModelError(f"model {model.name!r} has no free bodies: nothing to linearise")
     model.check_params(p)
     ks = mesh_stiffness(model, p, stiffness)
+    for j, (m, k) in enumerate(zip(model.meshes, ks)):
+        top = MAX_STIFFNESS_RATIO * stiffness_levels(model, p, j)["mean"]
+        if not (math.isfinite(k) and 0 <= k <= top):
+            raise ParameterError(f"mesh stiffness {k:g} N/m of mesh {m.name!r} is outside the allowed range "
+                                 f"[0, {top:.4g}] N/m ({MAX_STIFFNESS_RATIO:g} times its mean stiffness): "
+                                 f"beyond it the static deflection and the other modes are lost in rounding")
     w = operating_speed(model, p)
     x, d = _equilibrium(model, p, w, t, ks)
     pv = p.vector()

@@ -57,8 +57,9 @@ class SolverOptions:
     max_events_per_period: int = 200
 
     def __post_init__(self):
+        from .errors import ParameterError  # (a ValueError: callers catching that still do)
         if self.method not in ("cvodes", "idas"):
-            raise ValueError(f"method {self.method!r} unknown; use 'cvodes' or 'idas'")
+            raise ParameterError(f"method {self.method!r} unknown; use 'cvodes' or 'idas'")
         for k, (lo, hi) in BOUNDS.items():
             v = getattr(self, k)
             ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v > 0
@@ -66,10 +67,14 @@ class SolverOptions:
                 rng = f"[{lo:g}, {hi:g}]" if lo is not None else f"(0, {hi:g}]" if hi is not None else "> 0"
                 why = BOUND_REASONS.get(k, "")
                 shown = f"{v:g}" if isinstance(v, (int, float)) else repr(v)
-                raise ValueError(f"solver option {k} = {shown} is outside the allowed range {rng}"
-                                 + (f" ({why})" if why else ""))
-        if self.points_per_period < 8 or self.window_points < 2:
-            raise ValueError("points_per_period must be >= 8 and window_points >= 2")
+                raise ParameterError(f"solver option {k} = {shown} is outside the allowed range {rng}"
+                                     + (f" ({why})" if why else ""))
+        for k, lo, hi in (("points_per_period", 8, MAX_POINTS_PER_PERIOD), ("window_points", 2, None),
+                          ("max_newton", 1, None), ("max_events_per_period", 1, None)):
+            v = getattr(self, k)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo or (hi and v > hi):
+                allowed = f"in {lo}..{hi:,} (samples recorded per mesh period)" if hi else f">= {lo}"
+                raise ParameterError(f"solver option {k} = {v!r} must be a whole number {allowed}")
 
 
 #: allowed ranges of the real solver options (None: open at 0 / unbounded):
@@ -83,6 +88,10 @@ BOUND_REASONS = {"rtol": "looser makes the section map and the event location me
                          "tighter than double precision can meet",
                  "atol": "of the scaled states: looser makes the orbit meaningless",
                  "event_tol": "an event time located to worse than a microsecond is no event time"}
+
+
+#: recorded samples per mesh period at most (SolverOptions.points_per_period)
+MAX_POINTS_PER_PERIOD = 65_536
 
 
 @dataclass(frozen=True)

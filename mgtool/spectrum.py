@@ -181,6 +181,8 @@ class Spectrum:
     amplitudes: np.ndarray
     phases: np.ndarray
     method: str = "dft"
+    unit: str = ""  # of the signal (N for a mesh force); "" when not known
+    signal_name: str = ""  # "model: what", when known
 
     @property
     def f_base(self) -> float:
@@ -483,7 +485,7 @@ def mesh_force_spectrum(model, ss, n_harmonics: int = 64, points_per_period: int
         Highest harmonic order of ``f_m`` computed (lines up to ``K n``).
     points_per_period : int
         Uniform samples per mesh period for ``Spectrum.t`` / ``signal``.
-    mesh : int
+    mesh : int or str
         Mesh index.
     nodes : int
         Gauss-Legendre points per smooth piece.
@@ -508,6 +510,12 @@ def mesh_force_spectrum(model, ss, n_harmonics: int = 64, points_per_period: int
                         ("nodes", nodes, 2)):
         if int(v) != v or v < lo:
             raise ParameterError(f"{name} = {v} must be a whole number >= {lo}")
+    names = [m.name for m in model.meshes]
+    if isinstance(mesh, str) and mesh in names:
+        mesh = names.index(mesh)
+    if isinstance(mesh, bool) or not isinstance(mesh, (int, np.integer)) or not 0 <= mesh < len(names):
+        raise ParameterError(f"mesh = {mesh!r}: give the index 0..{len(names) - 1} or the name of a mesh of "
+                             f"model {model.name!r} ({', '.join(names)})")
     sol = ss.solution
     T = ss.period
     t0 = float(sol.t[0])
@@ -533,7 +541,7 @@ def mesh_force_spectrum(model, ss, n_harmonics: int = 64, points_per_period: int
     tu = t0 + np.arange(N) * (span / N)
     y = resample(sol, tu, (name,))[name]
     freqs, amp, ph = _lines(sol, name, t0, span, K * int(n_harmonics), nodes, tu, y)
-    return Spectrum(span / K, K, tu, y, freqs, amp, ph, "integral")
+    return Spectrum(span / K, K, tu, y, freqs, amp, ph, "integral", "N", f"{model.name}: {name}")
 
 
 def _lines(sol, name, t0, span, n, nodes, *frozen):

@@ -202,6 +202,9 @@ def critical_values(model_spec: str = "paper_4dof", base: dict | None = None, pa
     MarginAnalysis(model, options, config, mesh=mesh)
     log = lo > 0
     grid = np.geomspace(lo, hi, scan_points) if log else np.linspace(lo, hi, scan_points)
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise ParameterError(f"critical_values: workers = {workers!r} must be a whole number >= 1 "
+                             f"(local processes; None: min(2, CPUs))")
     workers = workers or min(2, os.cpu_count() or 1)
     init = (model_spec, tuple(build_options.items()), options, config, tol, mesh)
     bt = tuple(base.items())

@@ -144,3 +144,24 @@ def test_cli_mistakes_name_the_option(argv, needle, tmp_path, capsys, monkeypatc
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and needle in err[0] and err[0].startswith("mgtool: error:"), err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_library_arguments_out_of_range_are_parameter_errors(paper):
+    from mgtool.modal import modal_analysis
+    from mgtool.simulate import SolverOptions
+    from mgtool.spectrum import mesh_force_spectrum
+    from mgtool.tspdr import critical_values
+    for kw, needle in (({"max_newton": -1}, "max_newton = -1"), ({"points_per_period": 10 ** 8}, "8..65,536"),
+                       ({"method": "x"}, "'x' unknown")):
+        with pytest.raises(ParameterError, match=re.escape(needle)):  # (a plain ValueError before)
+            SolverOptions(**kw)
+    with pytest.raises(ParameterError, match="workers = -1"):  # concurrent.futures' own ValueError before
+        critical_values(workers=-1)
+    with pytest.raises(ParameterError, match=r"1e\+308 N/m of mesh 'mesh' is outside"):  # LinAlgError + LAPACK lines
+        modal_analysis(paper, paper.default_params(), stiffness=1e308)
+    ss = steady_state(paper, paper.default_params())
+    for bad in (5, -1, "x"):  # IndexError; -1 wrapped round silently
+        with pytest.raises(ParameterError, match="index 0..0 or the name"):
+            mesh_force_spectrum(paper, ss, n_harmonics=4, points_per_period=16, mesh=bad)
+    sp = mesh_force_spectrum(paper, ss, n_harmonics=4, points_per_period=16, mesh="mesh")
+    assert "mean: " in repr(sp) and "(signal unit)" not in repr(sp) and repr(sp).startswith("Spectrum of paper_4dof")

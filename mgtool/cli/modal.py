@@ -21,12 +21,6 @@ import math
 from ..errors import MgtoolError, OperatingPointError, ParameterError, repeated
 from .common import int_at_least, positive_float, register
 
-#: largest constant mesh stiffness of ``modal --stiffness VALUE``, relative
-#: to the mesh's exact mean stiffness: the static deflection load / k and the
-#: eigenvalues of the other bodies are lost in 16-digit rounding well before
-#: 1e16 times (``--stiffness 1e30`` found no static equilibrium, 1e308 no SVD)
-MAX_STIFFNESS_RATIO = 1e10
-
 MODAL_UNITS = {
     "modes.frequency": "Hz (undamped natural frequency)",
     "modes.damped_frequency": "Hz (imaginary part of the eigenvalue / 2 pi; 0 if overdamped)",
@@ -98,7 +92,7 @@ def _print_modes(model, spec, res):
 def cmd_modal(args):
     from .. import __version__
     from .common import _setup
-    from ..modal import (STIFFNESS_KEYWORDS, invert_parameter, modal_analysis, per_mesh_stiffness,
+    from ..modal import (MAX_STIFFNESS_RATIO, STIFFNESS_KEYWORDS, invert_parameter, modal_analysis, per_mesh_stiffness,
                         plot_mode_shapes, stiffness_combinations, stiffness_label, stiffness_levels)
     from ..report import write_json
     model, p, _ = _setup(args)

@@ -27,7 +27,7 @@ def add(sub, common):
     sp.add_argument("--out", dest="out_dir", required=True, metavar="DIR", help="output folder (HTML, Markdown, JSON, figures/)")
     sp.add_argument("--quick", action="store_true",
                     help="low resolution (coarse searches, few points; for the test suite, < 60 s)")
-    sp.add_argument("--workers", type=int, default=None, help="local processes for the searches (default 2)")
+    sp.add_argument("--workers", type=int, default=None, help="local processes for the searches (default min(2, CPUs))")
     sp.add_argument("--quiet", action="store_true", help="no human-readable lines (errors still on stderr)")
     sp.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     sp.set_defaults(func=cmd_report)

@@ -285,6 +285,6 @@ def add(sub, common):
                     help="relative search tolerance, 0 < xtol < 1 (default 1e-4)")
     sp.add_argument("--max-evaluations", type=int_at_least(1), default=60,
                     help="steady states each search may add to the scan before it stops (default 60)")
-    sp.add_argument("--workers", type=int_at_least(1), default=None, help="local processes (default 2)")
+    sp.add_argument("--workers", type=int_at_least(1), default=None, help="local processes (default min(2, CPUs))")
     sp.add_argument("--plot", metavar="PATH.png", help="margins over the parameter with the critical values")
     sp.set_defaults(func=cmd_critical)
