@@ -24,6 +24,7 @@ multiplied by the base radii in the torque equations (see docs/model.md).
 """
 from __future__ import annotations
 
+import contextlib
 import math
 from dataclasses import dataclass
 from fractions import Fraction
@@ -46,6 +47,29 @@ CONTACT_NAMES = {DRIVE: "drive", SEPARATED: "separated", BACK: "back"}
 GEAR_RATIO_RTOL = 1e-3
 #: cycles of the fastest mesh per train period above which the period is "too long"
 LONG_TRAIN_CYCLES = 200
+#: the most a user may raise it to (``train_cycles_limit``; the command-line
+#: option ``--max-train-cycles``): each cycle of a section is integrated per
+#: Newton map and recorded in the analysis (~0.2 MB a cycle)
+MAX_TRAIN_CYCLES = 20_000
+
+
+@contextlib.contextmanager
+def train_cycles_limit(limit: int | None):
+    """Within the block, a train period of up to ``limit`` cycles of its
+    fastest mesh is run rather than refused (:data:`LONG_TRAIN_CYCLES`;
+    ``None``: unchanged).  A hunting-tooth train (co-prime counts such as
+    17:41, 23:37, 19:53) has a period of ~1500 cycles: minutes of work."""
+    global LONG_TRAIN_CYCLES
+    if limit is None:
+        yield
+        return
+    if isinstance(limit, bool) or not isinstance(limit, int) or not 1 <= limit <= MAX_TRAIN_CYCLES:
+        raise ParameterError(f"train cycles limit {limit!r} is outside the allowed range 1..{MAX_TRAIN_CYCLES:,}")
+    old, LONG_TRAIN_CYCLES = LONG_TRAIN_CYCLES, limit
+    try:
+        yield
+    finally:
+        LONG_TRAIN_CYCLES = old
 
 
 # ---------------------------------------------------------------- elements
@@ -1002,7 +1026,9 @@ class HybridModel:
         notes = []
         if too_long:
             notes.append(f"the train period is {cycles[fastest]} cycles of mesh {fastest!r} "
-                         f"({seconds:.6g} s), more than {LONG_TRAIN_CYCLES}")
+                         f"({seconds:.6g} s), more than {LONG_TRAIN_CYCLES} (on the command line "
+                         f"--max-train-cycles {cycles[fastest]} runs it: each Newton map integrates one "
+                         f"period)")
         if drift > 1e-9:
             notes.append(f"the base radii are in tooth ratio only to {drift:.3g} cycles per "
                          f"period: the motion is not exactly periodic over {seconds:.6g} s")

@@ -678,7 +678,8 @@ def train_section_cycles(model, p: ParameterSet, w: float, cycles: int | None = 
                           f"has no periodic motion to find")
     if tp.too_long:
         raise MgtoolError(f"{tp.note}; refused rather than a long silent run: in Python pass "
-                          f"section_cycles={tp.section_cycles} to steady_state to run it anyway")
+                          f"section_cycles={tp.section_cycles} to steady_state, or run it within "
+                          f"mgtool.model.train_cycles_limit({max(tp.cycles.values())})")
     return int(tp.section_cycles)
 
 

@@ -217,3 +217,25 @@ def test_static_contact_search_finds_mixed_flanks():
     assert static_contact_search(3, attempt) == (DRIVE, BACK, DRIVE)
     assert seen[0] == (DRIVE,) * 3 and len(seen) <= 3
     assert static_contact_search(2, lambda c: (c, None)) is None  # nothing solves: None, every one tried once
+
+
+def test_a_long_train_period_runs_when_the_limit_is_raised(capsys):
+    """A hunting-tooth train (co-prime counts: a period of ~1500 cycles) was
+    refused with advice for Python only; --max-train-cycles runs it (here the
+    limit is lowered below two_stage_reducer's 30 cycles to see both sides
+    fast), and the limit is restored after the block."""
+    from mgtool import model as mm
+    from mgtool.cli import main
+    from mgtool.errors import MgtoolError
+    m = mm_two = _two_stage(False)
+    with mm.train_cycles_limit(20):
+        with pytest.raises(MgtoolError, match=r"30 cycles of mesh 'mesh1'.*--max-train-cycles 30"):
+            steady_state(m, m.default_params())
+    assert mm.LONG_TRAIN_CYCLES == 200
+    assert steady_state(mm_two, mm_two.default_params()).periodic
+    assert main(["simulate", "--model", "two_stage_reducer", "--cycles", "1", "--max-train-cycles", "20",
+                 "--no-progress"]) == 1
+    assert "--max-train-cycles 30" in capsys.readouterr().err
+    assert main(["simulate", "--model", "two_stage_reducer", "--max-train-cycles", "30000"]) == 2
+    assert "1..20,000" in capsys.readouterr().err
+    assert mm.LONG_TRAIN_CYCLES == 200

@@ -201,7 +201,9 @@ def main(argv=None) -> int:
             set_progress(not (getattr(args, "no_progress", False) or quiet))
             set_progress_stream(err)
             try:
-                with contextlib.redirect_stdout(human), warnings.catch_warnings():
+                from ..model import train_cycles_limit
+                with contextlib.redirect_stdout(human), warnings.catch_warnings(), \
+                        train_cycles_limit(getattr(args, "max_train_cycles", None)):
                     warnings.showwarning = _warning_printer(err)
                     _check_outputs(args)
                     code = args.func(args)

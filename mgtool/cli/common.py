@@ -117,6 +117,9 @@ def _common(sp):
     sp.add_argument("--solver", action="append", default=[], metavar="NAME=VALUE",
                     help="further solver option (mgtool.simulate.SolverOptions: angle_scale, rate_scale, "
                          "max_events_per_period, ...); repeatable")
+    sp.add_argument("--max-train-cycles", type=int_at_least(1), default=None, metavar="N",
+                    help="run a train whose period is up to N cycles of its fastest mesh (default 200; "
+                         "at most 20,000; a hunting-tooth train has ~1500: minutes of work)")
     sp.add_argument("--quiet", action="store_true", help="no human-readable lines (errors still on stderr)")
     sp.add_argument("--no-progress", action="store_true",
                     help="no progress bar on stderr (there is none when stderr is not a terminal)")
