@@ -754,6 +754,9 @@ def parse_assignments(items: Iterable[str], specs: Iterable[Parameter] | None = 
     for item in items:
         name, sep, value = item.partition("=")
         name, value = name.strip(), value.strip()
+        if len(item) > 200:  # (echoed in full, a pasted blob made a line of thousands of characters)
+            raise ParameterError(f"--set {item[:40]!r}...: {len(item):,} characters; a NAME=VALUE (a number, "
+                                 f"or a quantity with a unit) is at most 200")
         if not sep or not name:
             raise ParameterError(f"--set expects NAME=VALUE, got {item!r}")
         if "=" in value:

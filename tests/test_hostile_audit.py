@@ -165,3 +165,32 @@ def test_library_arguments_out_of_range_are_parameter_errors(paper):
             mesh_force_spectrum(paper, ss, n_harmonics=4, points_per_period=16, mesh=bad)
     sp = mesh_force_spectrum(paper, ss, n_harmonics=4, points_per_period=16, mesh="mesh")
     assert "mean: " in repr(sp) and "(signal unit)" not in repr(sp) and repr(sp).startswith("Spectrum of paper_4dof")
+
+
+def test_sweep_messages_say_what_differs_and_which_point_failed(tmp_path, capsys, monkeypatch):
+    from mgtool.cli import main
+    monkeypatch.chdir(tmp_path)
+    base = ["sweep", "--model", "gear_rattle_1dof", "--grid", "T_drag=1,2", "--out", "s.nc", "--workers", "1",
+            "--no-progress"]
+    assert main(base) == 0
+    capsys.readouterr()
+    # a resume with other options is refused naming what moved (it said 'model, parameters, grid,
+    # compute or solver options differ')
+    for extra, needle in ((["--rtol", "1e-9"], "the solver options: {'rtol': 1e-10} then, {'rtol': 1e-09} now"),
+                          (["--compute", "spectrum"], "--compute: ['steady'] then, ['spectrum'] now"),
+                          (["--set", "c_m=30"], "the grid's values, the points or the fixed parameters")):
+        assert main(base + extra) == 2
+        assert needle in capsys.readouterr().err
+    # failed points: exit 1 with the first one's coordinates and error (it said only '1 failed')
+    assert main(["sweep", "--grid", "T_l=90,110", "--out", "f.nc", "--workers", "1", "--no-progress"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err.startswith("mgtool: failed: 1 of 2 points failed, the first at T_l = 110: OperatingPointError")
+
+
+def test_long_or_misplaced_values_are_named_briefly(capsys):
+    from mgtool.cli import main
+    assert main(["simulate", "--set", "J_l=" + "x" * 300]) == 2
+    err = capsys.readouterr().err
+    assert "304 characters" in err and len(err) < 200
+    assert main(["critical", "--range", "-1e-3:3e-2"]) == 2  # the range was not named
+    assert capsys.readouterr().err.startswith("mgtool: error: --range -1e-3:3e-2: parameter 'J_l'")

@@ -120,7 +120,17 @@ def cmd_sweep(args):
                     "points_total": total, "complete": done == total, "model": model.name,
                     "compute": list(compute), "varied": list(study.varied),
                     "wall_time": time.perf_counter() - t0}, args.json)
-    return 0 if failed == 0 else 1
+    if failed:  # the dataset is written; the failure is the command's one line (exit 1)
+        import numpy as np
+        from ..errors import MgtoolError
+        st = np.asarray(ds["status"].values)
+        first = np.argwhere(st == "failed")[0]
+        at = ", ".join(f"{d} = {float(ds[d].values[i]):g}" if d in ds.coords else f"{d}[{i}]"
+                       for d, i in zip(ds["status"].dims, first))
+        err = str(np.asarray(ds["error"].values)[tuple(first)])
+        raise MgtoolError(f"{failed} of {total} points failed, the first at {at}: {err[:300]}; the records stay "
+                          f"failed on a resume (delete their p*.json in the .parts folder to compute them again)")
+    return 0
 
 
 def _stamp(path):

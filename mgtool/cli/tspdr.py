@@ -205,7 +205,10 @@ def cmd_critical(args):
     config, build = _config(args)
     names = _margin_names(args.margins, config)
     check_search_parameter(p, args.param)
-    p.specs[args.param].check(lo), p.specs[args.param].check(hi)
+    try:
+        p.specs[args.param].check(lo), p.specs[args.param].check(hi)
+    except ParameterError as e:
+        raise ParameterError(f"--range {args.range}: {e}") from None
     if args.xtol >= 1:
         raise ParameterError(f"--xtol {args.xtol:g}: the relative search tolerance must be < 1")
     if args.scan > MAX_SCAN:

@@ -184,8 +184,33 @@ def _mismatch(study: Study, old: dict, holder: str, since: str, redo: str,
         return (f"the model file {model_source(study.model)} changed since {since} written (its sha256 "
                 f"{then[:12]}... then, {model_digest(study.model)[:12]}... now): {risk}; restore the file "
                 f"to go on, or, to compute the study with the changed model, {redo}")
-    return (f"{holder} holds another study (model, parameters, grid, compute or solver options "
-            f"differ); {redo}")
+    return f"{holder} holds another study ({_what_differs(study, old)}); {redo}"
+
+
+def _what_differs(study: Study, old: dict) -> str:
+    """Which of the recorded study's model, compute list, varied parameters,
+    solver options and tolerance differ from ``study`` (the grid's values
+    and the fixed parameters otherwise)."""
+    def loads(v):
+        try:
+            return json.loads(v) if isinstance(v, str) else v
+        except ValueError:
+            return v
+    diffs = []
+    for key, now, then in (
+            ("model", study.model, old.get("model")),
+            ("--compute", sorted(study.compute), sorted(str(old.get("compute", "")).split(","))),
+            ("the varied parameters", list(study.varied), str(old.get("varied", "")).split(",")),
+            ("the solver options", asdict(study.options), loads(old.get("solver_options"))),
+            ("--steady-tol", study.tol, old.get("steady_tol"))):
+        if then is None or now == then:
+            continue
+        if isinstance(now, dict) and isinstance(then, dict):  # the solver options: the fields that moved
+            then = {k: v for k, v in then.items() if now.get(k) != v}
+            now = {k: v for k, v in now.items() if k in then}
+        diffs.append(f"{key}: {then} then, {now} now")
+    return "; ".join(diffs) if diffs else ("the grid's values, the points or the fixed parameters (--set, "
+                                           "--params) differ")
 
 
 def _read_head(head: Path) -> dict:
