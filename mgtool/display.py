@@ -137,7 +137,7 @@ def critical_facts(c):
     rows = [(f"critical {k}", v.value, f"{c.unit} ({v.status})") for k, v in c.values.items()]
     rows += [("evaluations", len(c.evaluations), ""), ("regimes", len(c.regimes), ""),
              ("wall time", c.wall_time, "s")]
-    return f"CriticalAnalysis of {c.param} [{c.unit}]", rows
+    return f"CriticalAnalysis of {c.param} [{c.unit}]" + (f", model {c.model}" if c.model else ""), rows
 
 
 def floquet_facts(f):
@@ -167,7 +167,8 @@ def modal_facts(r):
             for m in r.modes[:10]]
     if len(r.modes) > 10:
         rows.append(("more modes", len(r.modes) - 10, ""))
-    return f"ModalResult: {len(r.modes)} modes", rows
+    of = f" of {r.linearisation.model}" if r.linearisation.model else ""
+    return f"ModalResult{of}: {len(r.modes)} modes", rows
 
 
 def spectrum_facts(s):

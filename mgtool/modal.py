@@ -233,6 +233,7 @@ class Linearisation:
     d0: np.ndarray
     w_ref: float
     asymmetry: float
+    model: str = ""  # the model's name
 
 
 def _free_inertias(model, p):
@@ -372,7 +373,7 @@ def linearise(model, p: ParameterSet, stiffness: str | float = "mean", t: float 
     C = -M @ A[n:, n:]
     kmax = float(np.max(np.abs(K))) or 1.0
     asym = float(np.max(np.abs(K - K.T))) / kmax
-    return Linearisation(A, M, C, K, tuple(model.free_bodies), tuple(ks), x, d, w, asym)
+    return Linearisation(A, M, C, K, tuple(model.free_bodies), tuple(ks), x, d, w, asym, model.name)
 
 
 # ------------------------------------------------------------------ modes
