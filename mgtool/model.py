@@ -203,6 +203,10 @@ def _literal(expr) -> float | None:
 #: the train cannot turn (round-off of the radii's products: ~1e-16)
 LOOP_RATIO_TOL = 1e-9
 
+#: how far (fraction of the pitch) a stiffness phase may start from the end
+#: of the one before, the first from 0 and the last end from 1 (round-off)
+PHASE_TILE_TOL = 1e-12
+
 #: meshes up to which a static equilibrium tries every combination of flanks
 #: (2^10 linear solves) after the guided tries
 STATIC_CONTACT_MESHES = 10
@@ -516,6 +520,22 @@ class ModelBuilder:
         phases, markers = stiffness
         for c in getattr(stiffness, "checks", ()):
             self.checks.append(c.prefixed(where))
+        if not phases:
+            raise ModelError(f"model {self.name!r}, {where}the stiffness law has no phases")
+        # the phases tile one pitch, [0, 1), in order: the mode machinery steps
+        # through them by index (out of order gave impossible force statistics,
+        # short of 1 a shortened pitch or an IndexError, a gap the next phase)
+        tile = "fraction of the pitch; the phases must tile [0, 1) contiguously and in order"
+        self._require(f"{where}start of the first stiffness phase {phases[0].name!r} ({tile})",
+                      phases[0].start, "", -PHASE_TILE_TOL, PHASE_TILE_TOL)
+        for prev, ph in zip(phases, phases[1:]):
+            self._require(f"{where}start of stiffness phase {ph.name!r} minus the end of {prev.name!r} ({tile})",
+                          ca.SX(ph.start) - prev.end, "", -PHASE_TILE_TOL, PHASE_TILE_TOL)
+        self._require(f"{where}end of the last stiffness phase {phases[-1].name!r} ({tile})",
+                      phases[-1].end, "", 1.0 - PHASE_TILE_TOL, 1.0 + PHASE_TILE_TOL)
+        for mk in markers:
+            self._require(f"{where}position of marker {mk.kind!r} (fraction of the pitch)", mk.position, "",
+                          0.0, 1.0)
         for ph in phases:
             self._require(f"{where}length of stiffness phase {ph.name!r} (fraction of the pitch)",
                           ca.SX(ph.end) - ph.start, "", 0.0, lower_open=True)

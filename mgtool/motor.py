@@ -167,11 +167,16 @@ def operating_speed(model, p) -> float:
     r_lo, r_hi = r(lo)[0], r(hi)[0]
     if r_lo * r_hi > 0:
         # report the load against what the drive can deliver on its stable branch
+        induction = "U_phase" in p
+        ends = (f"the breakdown speed {lo:.6g} rad/s and {r_hi:.4g} N m at {hi:.6g} rad/s" if induction else
+                f"{lo:.6g} rad/s and {r_hi:.4g} N m at {hi:.6g} rad/s, the ends of the drive's stable speed "
+                f"range (its stable_speed)")
+        why = ("the load exceeds the motor's breakdown torque (reduce T_l or raise U_phase), or it drives the "
+               "motor (T_l < 0)" if induction else
+               "the load exceeds what the drive delivers on its stable range, or it drives the drive")
         raise OperatingPointError(
-            f"no stable operating point: the reflected torque balance is {r_lo:.4g} N m at "
-            f"the breakdown speed {lo:.6g} rad/s and {r_hi:.4g} N m at {hi:.6g} rad/s; "
-            f"the load exceeds the motor's breakdown torque (reduce T_l or raise U_phase), "
-            f"or it drives the motor (T_l < 0)" + _load_ranges(model, w, R, lo, hi, p))
+            f"no stable operating point: the reflected torque balance is {r_lo:.4g} N m at {ends}; {why}"
+            + _load_ranges(model, w, R, lo, hi, p))
     return float(bracketed_root(r, float(lo), float(hi), r_lo, r_hi))
 
 

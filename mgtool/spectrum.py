@@ -836,6 +836,11 @@ def plot_order_spectra(spectra, path, title: str | None = None, n_orders: int = 
 
 
 # ------------------------------------------------------------------ classification
+#: a fluctuation whose rms is below this fraction of the signal's level is
+#: round-off of the integration (rtol 1e-10), not a line spectrum
+CONSTANT_RTOL = 1e-9
+
+
 def classify(spec: Spectrum, n_max: int = 20, share: float = 0.5) -> dict:
     """Where the fluctuation energy of a spectrum sits.
 
@@ -852,9 +857,13 @@ def classify(spec: Spectrum, n_max: int = 20, share: float = 0.5) -> dict:
     """
     h = spec.harmonics(min(n_max, spec.n_max))
     e = spec.ac_energy()
-    if e == 0:
+    level = max(abs(spec.mean), float(np.max(np.abs(spec.signal))) if len(spec.signal) else 0.0)
+    if not math.sqrt(max(e, 0.0)) > CONSTANT_RTOL * level:
+        # (a time-invariant mesh: round-off of 1e-15 of the mean had been
+        # classified, 'spread over the harmonics, largest 20 f_m')
         return {"kind": "constant", "dominant": None, "dominant_share": 0.0, "band_share": 0.0,
-                "subharmonic_share": 0.0, "label": "no fluctuation"}
+                "subharmonic_share": 0.0, "label": "no fluctuation (rms below "
+                f"{CONSTANT_RTOL:g} of the signal's level: the integration's round-off)"}
     n = int(np.argmax(h)) + 1
     en = h ** 2 / 2
     s_dom = float(en[n - 1] / e)

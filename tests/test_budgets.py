@@ -193,3 +193,21 @@ def test_margins_warn_on_a_poor_fit(capsys, tmp_path):
     assert main(["margins", "--model", "two_stage_reducer", "--mesh", "mesh2", "--quiet"]) == 0
     cap = capsys.readouterr()
     assert cap.out == "" and "mgtool: warning: the double-pair energy fit is poor" in cap.err
+
+
+def test_critical_warns_where_eq9_and_the_lead_time_disagree_in_sign():
+    """The search follows the lead time, the sign of Eq. (9) while the fitted
+    energy decays; with a growing energy the two disagree, and 'eta_C stays
+    positive' (the lead) beside 'eta_C = -2.22' (mgtool margins) needs a word."""
+    import warnings
+    from types import SimpleNamespace as NS
+    from mgtool.cli.tspdr import _warn_sign_flips
+    from mgtool.errors import PoorFitWarning
+    evs = [NS(q=1e-3, signed={"C": 0.4}, lead={"C": 2e-4}, uses_eta_R={"C": False}),
+           NS(q=1e-2, signed={"C": -2.2}, lead={"C": 1.8e-4}, uses_eta_R={"C": False})]
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        _warn_sign_flips(NS(values={"C": None}, evaluations=evs), "J_l", "kg m^2")
+        _warn_sign_flips(NS(values={"C": None}, evaluations=evs[:1]), "J_l", "kg m^2")  # agree: silent
+    assert len(seen) == 1 and issubclass(seen[0].category, PoorFitWarning)
+    assert "eta_C (Eq. 9) is -2.2 at J_l = 0.01 kg m^2 while its lead time is 0.00018 s" in str(seen[0].message)

@@ -6,6 +6,7 @@ same physics gives when declared the usual way, or against the statics."""
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -239,3 +240,71 @@ def test_a_long_train_period_runs_when_the_limit_is_raised(capsys):
     assert main(["simulate", "--model", "two_stage_reducer", "--max-train-cycles", "30000"]) == 2
     assert "1..20,000" in capsys.readouterr().err
     assert mm.LONG_TRAIN_CYCLES == 200
+
+
+def _pair(law, driver="dc"):
+    """motor - shaft - gear1 == gear2 - shaft - load with the mesh stiffness
+    ``law`` and a linear speed-torque driver of its own (no induction motor)."""
+    from mgtool.params import Parameter
+    pos = dict(lower=0.0, lower_open=True)
+    table = (Parameter("J_m", "kg m^2", 0.02, **pos), Parameter("J_1", "kg m^2", 1e-4, **pos),
+             Parameter("J_2", "kg m^2", 2e-4, **pos), Parameter("J_l", "kg m^2", 5e-3, **pos),
+             Parameter("T_l", "N m", 20.0), Parameter("k_s", "N m/rad", 1e5, **pos),
+             Parameter("c_s", "N m s/rad", 5.0, lower=0.0), Parameter("c_m", "N s/m", 500.0, lower=0.0))
+    b = ModelBuilder("pair_dc", table)
+    P = b.p
+    for n, J in (("motor", "J_m"), ("gear1", "J_1"), ("gear2", "J_2"), ("load", "J_l")):
+        b.body(n, P[J])
+    b.shaft("s1", "motor", "gear1", P["k_s"], P["c_s"])
+    b.mesh("mesh", "gear1", "gear2", 0.03, 0.075, 18, law, P["c_m"], 0.0, 0.0, teeth_b=45)
+    b.shaft("s2", "gear2", "load", P["k_s"], P["c_s"])
+    b.torque("motor", "motor", lambda w: 60.0 * (1 - w / 200.0), stable_speed=lambda: (0.0, 200.0))
+    b.torque("load", "load", lambda w: -P["T_l"])
+    return b.build()
+
+
+@pytest.mark.parametrize("pieces,needle", [
+    ([("b", 0.5, 1.0), ("a", 0.0, 0.5)], "start of the first stiffness phase 'b'"),  # out of order
+    ([("a", 0.0, 0.5), ("b", 0.5, 0.8)], "end of the last stiffness phase 'b'"),  # short of the pitch
+    ([("a", 0.0, 0.4), ("b", 0.45, 1.0)], "start of stiffness phase 'b' minus the end of 'a'"),  # a gap
+])
+def test_stiffness_phases_must_tile_the_pitch_in_order(pieces, needle):
+    """Out of order gave impossible force statistics (min 20, max = mean =
+    rms = 40 N), short of 1 a shortened pitch or an IndexError, a gap the
+    next phase's stiffness: refused when the model is built."""
+    from mgtool.model import MeshPhase, StiffnessLaw
+    law = StiffnessLaw([MeshPhase(n, a, e, 1e8 * (1 + i), 1e8 * (1 + i)) for i, (n, a, e) in enumerate(pieces)], [])
+    with pytest.raises(ModelError, match=re.escape(needle)):
+        _pair(law)
+
+
+def test_a_marker_off_the_pitch_is_refused():
+    from mgtool.model import Marker, MeshPhase, StiffnessLaw
+    law = StiffnessLaw([MeshPhase("a", 0.0, 1.0, 1e8, 1e8)], [Marker("K", 1.2)])  # never logged
+    with pytest.raises(ModelError, match="position of marker 'K'"):
+        _pair(law)
+
+
+def test_a_time_invariant_mesh_has_a_constant_force_not_a_line_spectrum():
+    """Round-off of 1e-15 of the mean had been classified ('spread over the
+    harmonics, largest 20 f_m', subharmonic share 0.67)."""
+    from mgtool.model import constant_stiffness
+    from mgtool.spectrum import classify, mesh_force_spectrum
+    m = _pair(constant_stiffness(2e8))
+    p = m.default_params()
+    ss = steady_state(m, p)
+    assert ss.periodic and ss.summary()["mean"] == pytest.approx(20.0 / 0.075, rel=1e-9)  # T_l / r_b
+    cl = classify(mesh_force_spectrum(m, ss, n_harmonics=20, points_per_period=64))
+    assert cl["kind"] == "constant" and cl["dominant"] is None
+
+
+def test_the_operating_point_error_of_another_driver_names_its_own_range():
+    """It spoke of the breakdown torque and U_phase on a model that has neither."""
+    from mgtool.errors import OperatingPointError
+    from mgtool.model import constant_stiffness
+    m = _pair(constant_stiffness(2e8))
+    with pytest.raises(OperatingPointError) as e:
+        operating_speed(m, m.params(T_l=-5.0))
+    msg = str(e.value)
+    assert "U_phase" not in msg and "breakdown" not in msg and "stable_speed" in msg
+    assert "T_l in [0, 150] N m" in msg  # 60 N m stall torque x 75 / 30 through the mesh

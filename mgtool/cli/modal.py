@@ -252,7 +252,8 @@ def cmd_spectrum(args):
           f"separation: {'yes' if summ['separation'] else 'no'}")
     print("  " + "  ".join(f"{n}f_m:{h[n - 1]:.4g}" for n in range(1, min(nh, 10) + 1)) + "  [N]")
     print(f"dominant harmonic {cl['dominant']} f_m; {cl['label']} "
-          f"(share {cl['dominant_share']:.3f}, band {cl['band_share']:.3f})")
+          f"(share {cl['dominant_share']:.3f}, band {cl['band_share']:.3f})" if cl["dominant"] is not None else
+          f"constant: {cl['label']}")
     if args.json:
         write_json(data, args.json)
     if args.plot:

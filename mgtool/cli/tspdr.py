@@ -147,6 +147,24 @@ def cmd_margins(args):
     return 0
 
 
+def _warn_sign_flips(res, param: str, unit: str) -> None:
+    """A PoorFitWarning per margin whose Eq. (9) value has the other sign
+    than its lead time at some evaluation: the search follows the lead time
+    (the sign of Eq. 9 while the fitted energy decays), so 'no zero' there
+    does not mean Eq. (9) keeps its sign (a fit whose decay is negative)."""
+    for k in res.values:
+        flips = [ev for ev in res.evaluations
+                 if not ev.uses_eta_R.get(k, False) and math.isfinite(ev.signed.get(k, math.nan))
+                 and math.isfinite(ev.lead.get(k, math.nan)) and ev.signed[k] * ev.lead[k] < 0]
+        if flips:
+            ev = flips[0]
+            warnings.warn(f"eta_{k} (Eq. 9) is {ev.signed[k]:.4g} at {param} = {ev.q:.6g} {unit} while its lead "
+                          f"time is {ev.lead[k]:.4g} s ({len(flips)} of {len(res.evaluations)} evaluations): the "
+                          f"energy fit's decay is negative there (the energy grows), so Eq. 9's sign is not the "
+                          f"lead's; the search follows the lead time (mgtool margins shows the fit)",
+                          PoorFitWarning, stacklevel=1)
+
+
 def fit_quality(mg, config) -> dict:
     """Per energy fit: ``poor`` (bool), ``why``, the criterion, its decay and
     residual, and the margins read from it (:data:`POOR_FIT_RESIDUAL`)."""
@@ -250,6 +268,7 @@ def cmd_critical(args):
         else:
             print(f"critical {k}: {args.param} = {cv.value:.6g} {unit} "
                   f"(bracket {cv.bracket[0]:.6g}..{cv.bracket[1]:.6g} {unit}, {len(cv.history)} evaluations)")
+    _warn_sign_flips(res, args.param, unit)
     for k, c in res.consistency.items():
         if k == "count_changes":
             for ch in c:
