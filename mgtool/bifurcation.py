@@ -327,9 +327,22 @@ def continue_orbit(model, base: ParameterSet, param: str, start: float, stop: fl
     coordinates at fixed parameter (branch switching: see
     :func:`switch_at_period_doubling`).
     """
+    from .model import check_call
+    check_call(model, base, "continue_orbit")
+    if solver is not None and solver.model is not model:
+        raise ParameterError(f"continue_orbit: solver was built for model {solver.model.name!r}, not "
+                             f"{model.name!r}: build PeriodicSolver(model) or leave solver out")
     ps = solver or PeriodicSolver(model)
+    for name, v in (("start", start), ("stop", stop)):
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+            raise ParameterError(f"continue_orbit: {name} = {v!r} must be a number (SI)")
     check_continuation(base, param, start, stop, k=k, ds=ds, ds_min=ds_min, ds_max=ds_max,
                        max_steps=max_steps, tol=tol)
+    n_y = len(ps.coordinate_names)
+    for name, v in (("y0", y0), ("tangent_y", tangent_y)):
+        if v is not None and not (np.shape(v) == (n_y,) and np.all(np.isfinite(np.asarray(v, float)))):
+            raise ParameterError(f"continue_orbit: {name} must hold {n_y} finite section coordinates "
+                                 f"({', '.join(ps.coordinate_names)}), got shape {np.shape(v)}")
     if y0 is None:
         orb = ps.shoot(base.replace(**{param: float(start)}), k=k, transient_cycles=30)
         y0 = orb.y

@@ -277,6 +277,13 @@ class MarginAnalysis:
 
     def __init__(self, model, options: SolverOptions = SolverOptions(), config: TSPDR = TSPDR(),
                  partition=None, mesh: str | int | None = None):
+        from .model import HybridModel
+        for name, v, cls, how in (("model", model, HybridModel, "mgtool.load_model(NAME)"),
+                                  ("options", options, SolverOptions, "mgtool.simulate.SolverOptions(...)"),
+                                  ("config", config, TSPDR, "mgtool.margins.TSPDR(...)")):
+            if not isinstance(v, cls):
+                raise ParameterError(f"MarginAnalysis: {name} must be a {cls.__name__} ({how}), got "
+                                     f"{type(v).__name__}")
         self.model = model
         self.options = options
         self.config = config
@@ -363,6 +370,10 @@ class MarginAnalysis:
         return sol.d[i]
 
     def margins(self, p, ss=None) -> MarginResult:
+        from .steady import SteadyState
+        if ss is not None and not isinstance(ss, SteadyState):
+            raise ParameterError(f"margins: ss must be a SteadyState of this analysis (or None), got "
+                                 f"{type(ss).__name__}")
         ss = ss or self.steady(p)
         sol = ss.solution
         ev = sol.events

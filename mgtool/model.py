@@ -411,6 +411,26 @@ class ModelBuilder:
         if name not in {b.name for b in self.bodies}:
             raise ModelError(f"model {self.name!r}: unknown body {name!r}")
 
+    def _new_name(self, kind: str, name, taken) -> None:
+        """An element's name: a non-empty string used once among its kind
+        (two meshes of one name shared one set of outputs, one lost)."""
+        if not (isinstance(name, str) and name.strip()):
+            raise ModelError(f"model {self.name!r}: a {kind} name must be a non-empty string, got {name!r}")
+        if name in taken:
+            raise ModelError(f"model {self.name!r}: {kind} {name!r} defined twice")
+
+    def _two_bodies(self, kind: str, name: str, a, b) -> None:
+        self._check_body(a), self._check_body(b)
+        if a == b:
+            raise ModelError(f"model {self.name!r}: {kind} {name!r} connects body {a!r} to itself")
+
+    @staticmethod
+    def _numeric(what: str, v, model: str):
+        """A literal number or a CasADi expression of the parameters."""
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating, ca.SX, ca.DM)):
+            raise ModelError(f"model {model!r}: {what} = {v!r} must be a number or an expression of the "
+                             f"parameters (b.p[NAME]), got {type(v).__name__}")
+
     def _require(self, what, value, unit, lower=-math.inf, upper=math.inf, lower_open=False,
                  upper_open=False, integer=False):
         """A range condition on an element's value: tested now for a literal,
@@ -433,8 +453,8 @@ class ModelBuilder:
             A name used twice, a second kinematic body, or a literal inertia
             out of range (a parameter-dependent one: :meth:`HybridModel.check_params`).
         """
-        if name in {b.name for b in self.bodies}:
-            raise ModelError(f"model {self.name!r}: body {name!r} defined twice")
+        self._new_name("body", name, {b.name for b in self.bodies})
+        self._numeric(f"body {name!r}: inertia", inertia, self.name)
         kin = kinematic_speed is not None
         self._require(f"body {name!r}: inertia", inertia, "kg m^2", 0.0, lower_open=not kin)
         self.bodies.append(Body(name, ca.SX(inertia), kin))
@@ -450,7 +470,10 @@ class ModelBuilder:
         """Torsional spring-damper between bodies ``a`` and ``b``: torque
         ``k tw + k3 tw^3 + c tw'`` (k >= 0 in N m/rad, c >= 0 in N m s/rad,
         the optional ``cubic`` k3 in N m/rad^3: > 0 hardening, < 0 softening)."""
-        self._check_body(a), self._check_body(b)
+        self._new_name("shaft", name, {s.name for s in self.shafts})
+        self._two_bodies("shaft", name, a, b)
+        for what, v in (("stiffness", stiffness), ("damping", damping), ("cubic stiffness", cubic)):
+            self._numeric(f"shaft {name!r}: {what}", v, self.name)
         self._require(f"shaft {name!r}: stiffness", stiffness, "N m/rad", 0.0)
         self._require(f"shaft {name!r}: damping", damping, "N m s/rad", 0.0)
         self._require(f"shaft {name!r}: cubic stiffness", cubic, "N m/rad^3")
@@ -504,8 +527,16 @@ class ModelBuilder:
             positive; a base-radius ratio that is not the tooth ratio; a
             negative damping or backlash; a stiffness law out of range.
         """
-        self._check_body(a), self._check_body(b)
+        self._new_name("mesh", name, {m.name for m in self.meshes})
+        self._two_bodies("mesh", name, a, b)
         where = f"mesh {name!r}: "
+        for what, v in (("r_a", r_a), ("r_b", r_b), ("teeth", teeth), ("damping", damping),
+                        ("backlash", backlash), ("error", error)) + ((("teeth_b", teeth_b),) if teeth_b is not None else ()):
+            self._numeric(where + what, v, self.name)
+        if not (isinstance(stiffness, tuple) and len(stiffness) == 2):
+            raise ModelError(f"model {self.name!r}, {where}stiffness must be a stiffness law (phases, markers): "
+                             f"trapezoidal_stiffness(...), constant_stiffness(k) or your own StiffnessLaw, got "
+                             f"{type(stiffness).__name__} {stiffness!r:.40}")
         self._require(where + "base radius r_a", r_a, "m", 0.0, lower_open=True)
         self._require(where + "base radius r_b", r_b, "m", 0.0, lower_open=True)
         self._require(where + "tooth count teeth", teeth, "", 1.0, integer=True)
@@ -549,12 +580,21 @@ class ModelBuilder:
 
     def torque(self, name, body, law, stable_speed=None, outputs=None) -> str:
         """External torque ``law(omega_body)`` (N m) on ``body``."""
+        self._new_name("torque", name, {t.name for t in self.torques})
         self._check_body(body)
+        for what, f in (("law", law), ("stable_speed", stable_speed)):
+            if f is not None and not callable(f):
+                raise ModelError(f"model {self.name!r}: torque {name!r}: {what} must be a function (of the "
+                                 f"body's speed omega for the law: lambda omega: ...), got {type(f).__name__}")
         self.torques.append(TorqueLaw(name, body, law, stable_speed, outputs))
         return name
 
     def output(self, name: str, fn: Callable[["Symbols"], ca.SX]) -> None:
         """Register an output ``fn(symbols) -> SX`` evaluated after the solve."""
+        self._new_name("output", name, self.extra_outputs)
+        if not callable(fn):
+            raise ModelError(f"model {self.name!r}: output {name!r} must be a function of the symbols "
+                             f"(lambda s: ...), got {type(fn).__name__}")
         self.extra_outputs[name] = fn
 
     def build(self) -> "HybridModel":

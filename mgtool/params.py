@@ -197,7 +197,8 @@ class Parameter:
         """The allowed range with its unit, e.g. ``"(0, inf) kg m^2"``."""
         lo = "(" if self.lower_open or self.lower == -math.inf else "["
         hi = ")" if self.upper_open or self.upper == math.inf else "]"
-        return f"{lo}{self.lower:g}, {self.upper:g}{hi} {self.unit}"
+        unit = "" if self.unit in ("", "1") else f" {self.unit}"  # (a count's unit '1' read as a number)
+        return f"{lo}{self.lower:g}, {self.upper:g}{hi}{unit}"
 
     def check(self, value: object) -> float:
         """Return ``value`` as float (SI) or raise :class:`ParameterError`.

@@ -52,6 +52,7 @@ lost when it leaves the unit circle: through +1 (fold, cyclic saddle-node),
 """
 from __future__ import annotations
 
+import math
 import time as _time
 from dataclasses import dataclass, field
 
@@ -192,6 +193,12 @@ class PeriodicSolver:
     Build once per model and options; reuse for any parameter set."""
 
     def __init__(self, model, options: SolverOptions = SolverOptions()):
+        from .model import HybridModel
+        if not isinstance(model, HybridModel):
+            raise ParameterError(f"PeriodicSolver: model must be a built model (mgtool.load_model(NAME)), got "
+                                 f"{type(model).__name__}")
+        if not isinstance(options, SolverOptions):
+            raise ParameterError(f"PeriodicSolver: options must be a SolverOptions, got {type(options).__name__}")
         if not model.meshes:
             raise ParameterError(f"model {model.name!r} has no gear mesh: no mesh-cycle section")
         self.model = model
@@ -355,8 +362,22 @@ class PeriodicSolver:
         Raises :class:`SolverError` (with the iterates tried) if Newton does
         not converge.
         """
-        if k < 1 or int(k) != k:
-            raise ParameterError(f"period multiple k = {k} must be a positive integer")
+        from .bifurcation import MAX_K
+        from .model import check_call
+        check_call(self.model, p, "PeriodicSolver.shoot")
+        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 1 <= k <= MAX_K:
+            raise ParameterError(f"period multiple k = {k!r} must be a whole number in 1..{MAX_K}")
+        if isinstance(transient_cycles, bool) or not isinstance(transient_cycles, (int, np.integer)) \
+                or not 0 <= transient_cycles <= 1_000_000:
+            raise ParameterError(f"transient_cycles = {transient_cycles!r} must be a whole number in 0..1,000,000 "
+                                 f"(mesh cycles from the static equilibrium, ~1 ms each)")
+        if w_ref is not None and not (isinstance(w_ref, (int, float, np.floating)) and math.isfinite(w_ref)
+                                      and w_ref > 0):
+            raise ParameterError(f"w_ref = {w_ref!r} must be a finite reference speed > 0 rad/s (None: the "
+                                 f"operating point's)")
+        if start is not None and not isinstance(start, SectionState):
+            raise ParameterError(f"start must be a SectionState (e.g. SteadyState.section_state(), "
+                                 f"PeriodicOrbit.section), got {type(start).__name__}")
         check_tolerance("shooting tol", tol)
         check_tolerance("shooting floor_tol", floor_tol)
         wall = _time.perf_counter()

@@ -68,6 +68,11 @@ class CriticalValue:
         return d
 
 
+#: the tightest relative bracket width of a search: 1e-15 split one double
+#: and let the margin's integration noise (1e-4 s of lead at J_l = 0.002266)
+#: drop the bracket it had found
+MIN_XTOL = 1e-12
+
 def _x(q, log):
     return math.log(q) if log else q
 
@@ -114,8 +119,10 @@ def find_zero(f: Callable[[float], float], seeds: Sequence[float], lo: float, hi
     """
     if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
         raise SearchError(f"search range {lo:g}:{hi:g} is empty or not finite; give finite LO < HI")
-    if not (math.isfinite(xtol) and xtol > 0):
-        raise SearchError(f"search tolerance xtol = {xtol:g} must be a finite number > 0")
+    if not (math.isfinite(xtol) and MIN_XTOL <= xtol):
+        raise SearchError(f"search tolerance xtol = {xtol:g} is outside the allowed range [{MIN_XTOL:g}, 1) "
+                          f"(relative bracket width: below ~1e-12 the bisection splits one floating-point "
+                          f"number and the margin's integration noise decides its sign)")
     if max_evaluations is not None and not (int(max_evaluations) == max_evaluations and max_evaluations >= 1):
         raise SearchError(f"max_evaluations = {max_evaluations} must be a whole number >= 1")
     log = (lo > 0) if log is None else log

@@ -159,6 +159,10 @@ class CriticalAnalysis:
                 "wall_time": self.wall_time, "settings": self.settings}
 
 
+#: scan values of a critical-value search at most (``mgtool critical --scan``)
+MAX_SCAN_POINTS = 400
+
+
 def critical_values(model_spec: str = "paper_4dof", base: dict | None = None, param: str = "J_l",
                     lo: float = 5e-5, hi: float = 3e-2, *, names=NAMES, scan_points: int = 10,
                     xtol: float = 1e-5, tol: float = 1e-8, options: SolverOptions = SolverOptions(),
@@ -190,8 +194,9 @@ def critical_values(model_spec: str = "paper_4dof", base: dict | None = None, pa
     spec.check(lo), spec.check(hi)
     if not lo < hi:
         raise SearchError(f"search range {lo:g}:{hi:g} is empty; give LO < HI")
-    if int(scan_points) != scan_points or scan_points < 2:
-        raise SearchError(f"scan_points = {scan_points}: the scan needs a whole number >= 2 of values")
+    if int(scan_points) != scan_points or not 2 <= scan_points <= MAX_SCAN_POINTS:
+        raise SearchError(f"scan_points = {scan_points}: the scan needs a whole number of values in "
+                          f"2..{MAX_SCAN_POINTS} (each a steady state with its margins, 0.3-0.6 s of one core)")
     bad = [n for n in names if n not in config.points]
     if bad:
         raise SearchError(f"unknown margin(s) {bad}; margins are {list(config.points)}")

@@ -194,3 +194,100 @@ def test_long_or_misplaced_values_are_named_briefly(capsys):
     assert "304 characters" in err and len(err) < 200
     assert main(["critical", "--range", "-1e-3:3e-2"]) == 2  # the range was not named
     assert capsys.readouterr().err.startswith("mgtool: error: --range -1e-3:3e-2: parameter 'J_l'")
+
+
+def test_library_entry_points_bound_what_the_cli_bounds(paper):
+    """critical_values(scan_points=1e6) ran for over 10 minutes; shoot with
+    transient_cycles=1e9 or w_ref=-1 hung, w_ref=0 raised ZeroDivisionError,
+    k=True ran as k=1; a start of another type raised AttributeError."""
+    from mgtool.cli.tspdr import MAX_SCAN
+    from mgtool.errors import SearchError
+    from mgtool.periodic import PeriodicSolver
+    from mgtool.tspdr import MAX_SCAN_POINTS, critical_values
+    assert MAX_SCAN == MAX_SCAN_POINTS
+    with pytest.raises(SearchError, match="2..400"):
+        critical_values(scan_points=10 ** 6)
+    ps = PeriodicSolver(paper)
+    p = paper.default_params()
+    for kw, needle in (({"transient_cycles": 10 ** 9}, "transient_cycles"), ({"transient_cycles": -1}, "0..1,000,000"),
+                       ({"w_ref": -1.0}, "w_ref = -1.0"), ({"w_ref": 0.0}, "w_ref"), ({"k": True}, "k = True"),
+                       ({"k": 65}, "1..64"), ({"start": [0.0] * 3}, "start must be a SectionState")):
+        with pytest.raises(ParameterError, match=re.escape(needle)):
+            ps.shoot(p, **kw)
+    with pytest.raises(ParameterError, match="must be a ParameterSet"):
+        ps.shoot({"J_l": 1e-3})
+    with pytest.raises(SearchError, match=r"\[1e-12, 1\)"):  # 1e-15 dropped the brackets it had found
+        critical_values(xtol=1e-15)
+
+
+def test_builder_and_analysis_misuse_are_named(paper):
+    """Raw AttributeError / TypeError / casadi NotImplementedError before, or
+    accepted silently (two meshes of one name shared one set of outputs)."""
+    from mgtool.bifurcation import continue_orbit
+    from mgtool.margins import MarginAnalysis
+    from mgtool.model import ModelBuilder, trapezoidal_stiffness
+    from mgtool.params import Parameter
+    from mgtool.periodic import PeriodicSolver
+
+    def builder():
+        b = ModelBuilder("t", (Parameter("J", "kg m^2", 1e-3, lower=0, lower_open=True),))
+        b.body("a", 1.0), b.body("c", 2.0)
+        return b
+    law = trapezoidal_stiffness(1e8, 2e8, 1.6)
+    for f, needle in ((lambda b: b.body("x", "heavy"), "inertia = 'heavy' must be a number"),
+                      (lambda b: b.torque("t", "a", 5.0), "law must be a function"),
+                      (lambda b: b.mesh("m", "a", "c", 0.05, 0.05, 20, 1e8, 10.0), "must be a stiffness law"),
+                      (lambda b: [b.mesh("m", "a", "c", 0.05, 0.05, 20, law, 10.0) for _ in range(2)],
+                       "mesh 'm' defined twice"),
+                      (lambda b: b.shaft("s", "a", "a", 1e5, 1.0), "connects body 'a' to itself"),
+                      (lambda b: b.body("", 1.0), "non-empty string")):
+        with pytest.raises(ModelError, match=re.escape(needle)):
+            f(builder())
+    for kw, needle in (({"options": None}, "options must be a SolverOptions"),
+                       ({"config": None}, "config must be a TSPDR")):
+        with pytest.raises(ParameterError, match=needle):
+            MarginAnalysis(paper, **kw)
+    with pytest.raises(ParameterError, match="model must be a HybridModel"):
+        MarginAnalysis("paper_4dof")
+    with pytest.raises(ParameterError, match="ss must be a SteadyState"):
+        MarginAnalysis(paper).margins(paper.default_params(), ss="x")
+    with pytest.raises(ParameterError, match="model must be a built model"):
+        PeriodicSolver("paper_4dof")
+    p = paper.default_params()
+    with pytest.raises(ParameterError, match="start = 'a' must be a number"):
+        continue_orbit(paper, p, "J_l", "a", 2e-3)
+    with pytest.raises(ParameterError, match="must be a ParameterSet"):
+        continue_orbit(paper, {"J_l": 1e-3}, "J_l", 1e-3, 2e-3)
+    with pytest.raises(ParameterError, match="y0 must hold 7 finite section coordinates"):
+        continue_orbit(paper, p, "J_l", 1e-3, 2e-3, y0=[0.0, 0.0])
+    with pytest.raises(ParameterError, match="solver was built for model 'gear_rattle_1dof'"):
+        continue_orbit(paper, p, "J_l", 1e-3, 2e-3, solver=PeriodicSolver(load_model("gear_rattle_1dof")))
+
+
+def test_an_executor_that_is_no_dask_scheduler_is_refused_in_bounded_time(tmp_path):
+    """An HTTP server on the port held the sweep past its timeout (killed at
+    90 s); a garbage scheduler file raised an AssertionError traceback."""
+    import socket
+    import threading
+    from mgtool.errors import SearchError
+    from mgtool.sweep.executor import _check_executor, connect_dask
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(5)
+    held = []
+    threading.Thread(target=lambda: [held.append(srv.accept()) for _ in range(5)], daemon=True).start()
+    t0 = time.perf_counter()
+    with pytest.raises(SearchError, match="cannot reach the Dask scheduler within 1 s"):
+        connect_dask(f"tcp://127.0.0.1:{srv.getsockname()[1]}", timeout=1.0)  # accepts, never answers
+    assert time.perf_counter() - t0 < 15
+    bad = tmp_path / "bad.json"
+    bad.write_text("garbage")
+    with pytest.raises(SearchError, match="cannot reach the Dask scheduler"):
+        connect_dask(str(bad), timeout=1.0)
+    for ex in ("tcp://", "dask://", "tcp://127.0.0.1:abc", "local:0", "local:abc"):
+        with pytest.raises(ParameterError, match=re.escape(f"--executor {ex!r}")):
+            if ex.startswith("local"):
+                _check_executor(ex)
+            else:
+                connect_dask(ex, timeout=1.0)
+    srv.close()

@@ -10,7 +10,9 @@ from .common import unit_interval as _unit_interval
 
 #: seed values of ``critical --scan`` at most: each is a steady state with
 #: its margins (0.3-0.6 s on one core for paper_4dof), so 400 seeds are
-#: about two minutes on two cores before the searches start
+#: about two minutes on two cores before the searches start (the library's
+#: mgtool.tspdr.MAX_SCAN_POINTS, repeated here so that --help need not import
+#: the solver; tests/test_hostile_audit.py checks they agree)
 MAX_SCAN = 400
 
 #: an energy fit is reported as poor (a PoorFitWarning line, ``fit_quality``
@@ -222,13 +224,18 @@ def cmd_critical(args):
     base = {k: v for k, v in p.items() if v != model.default_params()[k]}
     config, build = _config(args)
     names = _margin_names(args.margins, config)
+    if args.param not in p and args.param == "J_l":  # the default, the paper model's load inertia
+        raise ParameterError(f"--param: the default J_l is not a parameter of model {model.name!r}; give "
+                             f"--param NAME and --range LO:HI (parameters: {', '.join(p)})")
     check_search_parameter(p, args.param)
     try:
         p.specs[args.param].check(lo), p.specs[args.param].check(hi)
     except ParameterError as e:
         raise ParameterError(f"--range {args.range}: {e}") from None
-    if args.xtol >= 1:
-        raise ParameterError(f"--xtol {args.xtol:g}: the relative search tolerance must be < 1")
+    from ..search import MIN_XTOL
+    if not MIN_XTOL <= args.xtol < 1:
+        raise ParameterError(f"--xtol {args.xtol:g}: the relative search tolerance must be in [{MIN_XTOL:g}, 1) "
+                             f"(tighter splits one floating-point number: noise decides the sign)")
     if args.scan > MAX_SCAN:
         raise ParameterError(f"--scan {args.scan}: at most {MAX_SCAN} seed values (each is a steady state, "
                              f"0.3-0.6 s of one core; {args.scan} would take ~{0.5 * args.scan / 60:.0f} min "
@@ -304,7 +311,7 @@ def add(sub, common):
     sp.add_argument("--scan", type=int_at_least(2), default=12,
                     help=f"seed values on the range (default 12, at most {MAX_SCAN}: each is a steady state)")
     sp.add_argument("--xtol", type=positive_float, default=1e-4,
-                    help="relative search tolerance, 0 < xtol < 1 (default 1e-4)")
+                    help="relative search tolerance, 1e-12 <= xtol < 1 (default 1e-4)")
     sp.add_argument("--max-evaluations", type=int_at_least(1), default=60,
                     help="steady states each search may add to the scan before it stops (default 60)")
     sp.add_argument("--workers", type=int_at_least(1), default=None, help="local processes (default min(2, CPUs))")

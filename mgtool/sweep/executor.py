@@ -106,23 +106,46 @@ def connect_dask(executor: str, timeout: float = 10.0):
         from distributed import Client
     except ImportError:
         raise SearchError("--executor dask needs dask[distributed]: pip install mgtool[sweep]") from None
-    try:
-        if executor.startswith("scheduler-file:") or executor.endswith(".json"):
-            path = executor.split(":", 1)[1] if executor.startswith("scheduler-file:") else executor
-            if not Path(path).is_file():
-                raise SearchError(f"Dask scheduler file {path} does not exist")
-            return Client(scheduler_file=path, timeout=timeout)
+    if executor.startswith("scheduler-file:") or executor.endswith(".json"):
+        path = executor.split(":", 1)[1] if executor.startswith("scheduler-file:") else executor
+        if not Path(path).is_file():
+            raise SearchError(f"--executor {executor}: Dask scheduler file {path} does not exist")
+        kw = {"scheduler_file": path}
+    else:
         addr = "tcp://" + executor[len("dask://"):] if executor.startswith("dask://") else executor
-        return Client(addr, timeout=timeout)
-    except SearchError:
-        raise
-    except (OSError, TimeoutError) as e:
-        raise SearchError(f"cannot reach the Dask scheduler {executor!r} within {timeout:g} s "
-                          f"({type(e).__name__}: {e}); is it running, host and port right?") from None
+        host, _, port = addr.split("://", 1)[1].rpartition(":")
+        if not host or not port.isdigit() or not 0 < int(port) < 65536:
+            raise ParameterError(f"--executor {executor!r}: give HOST:PORT with a port 1..65535 "
+                                 f"(dask://HOST:PORT, tcp://HOST:PORT) or a scheduler file (PATH.json)")
+        kw = {"address": addr}
+    # the handshake with whatever answers there is bounded too (an HTTP server
+    # on the port held Client() past its own timeout; a garbage reply made it
+    # allocate exabytes): in a daemon thread, given up after the timeout
+    box = {}
+
+    def connect():
+        try:
+            box["client"] = Client(timeout=timeout, **kw)
+        except BaseException as e:  # noqa: BLE001 - reported below, in one line
+            box["error"] = e
+    th = threading.Thread(target=connect, name="mgtool-dask-connect", daemon=True)
+    th.start()
+    th.join(timeout + 5)
+    if "client" in box:
+        return box["client"]
+    e = box.get("error")
+    what = "no answer" if e is None else f"{type(e).__name__}: {' '.join(str(e).split())[:200]}"
+    raise SearchError(f"--executor {executor}: cannot reach the Dask scheduler within {timeout:g} s ({what}); "
+                      f"is it running, are host and port (or the scheduler file) right?") from None
 
 
 def _check_executor(executor: str):
-    if executor == "local" or executor.startswith("local:"):
+    if executor == "local":
+        return
+    if executor.startswith("local:"):
+        n = executor.split(":", 1)[1]
+        if not (n.isdigit() and int(n) >= 1):
+            raise ParameterError(f"--executor {executor!r}: local:N needs a whole number of processes N >= 1")
         return
     if executor.startswith(("dask://", "tcp://", "tls://", "scheduler-file:")) or executor.endswith(".json"):
         return
