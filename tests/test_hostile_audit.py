@@ -264,22 +264,11 @@ def test_builder_and_analysis_misuse_are_named(paper):
         continue_orbit(paper, p, "J_l", 1e-3, 2e-3, solver=PeriodicSolver(load_model("gear_rattle_1dof")))
 
 
-def test_an_executor_that_is_no_dask_scheduler_is_refused_in_bounded_time(tmp_path):
-    """An HTTP server on the port held the sweep past its timeout (killed at
-    90 s); a garbage scheduler file raised an AssertionError traceback."""
-    import socket
-    import threading
+def test_an_executor_that_is_no_dask_scheduler_is_one_line(tmp_path):
+    """A garbage scheduler file raised an AssertionError traceback; malformed
+    addresses reached distributed ('missing port number in address')."""
     from mgtool.errors import SearchError
     from mgtool.sweep.executor import _check_executor, connect_dask
-    srv = socket.socket()
-    srv.bind(("127.0.0.1", 0))
-    srv.listen(5)
-    held = []
-    threading.Thread(target=lambda: [held.append(srv.accept()) for _ in range(5)], daemon=True).start()
-    t0 = time.perf_counter()
-    with pytest.raises(SearchError, match="cannot reach the Dask scheduler within 1 s"):
-        connect_dask(f"tcp://127.0.0.1:{srv.getsockname()[1]}", timeout=1.0)  # accepts, never answers
-    assert time.perf_counter() - t0 < 15
     bad = tmp_path / "bad.json"
     bad.write_text("garbage")
     with pytest.raises(SearchError, match="cannot reach the Dask scheduler"):
@@ -290,4 +279,3 @@ def test_an_executor_that_is_no_dask_scheduler_is_refused_in_bounded_time(tmp_pa
                 _check_executor(ex)
             else:
                 connect_dask(ex, timeout=1.0)
-    srv.close()

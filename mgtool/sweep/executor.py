@@ -118,25 +118,14 @@ def connect_dask(executor: str, timeout: float = 10.0):
             raise ParameterError(f"--executor {executor!r}: give HOST:PORT with a port 1..65535 "
                                  f"(dask://HOST:PORT, tcp://HOST:PORT) or a scheduler file (PATH.json)")
         kw = {"address": addr}
-    # the handshake with whatever answers there is bounded too (an HTTP server
-    # on the port held Client() past its own timeout; a garbage reply made it
-    # allocate exabytes): in a daemon thread, given up after the timeout
-    box = {}
-
-    def connect():
-        try:
-            box["client"] = Client(timeout=timeout, **kw)
-        except BaseException as e:  # noqa: BLE001 - reported below, in one line
-            box["error"] = e
-    th = threading.Thread(target=connect, name="mgtool-dask-connect", daemon=True)
-    th.start()
-    th.join(timeout + 5)
-    if "client" in box:
-        return box["client"]
-    e = box.get("error")
-    what = "no answer" if e is None else f"{type(e).__name__}: {' '.join(str(e).split())[:200]}"
-    raise SearchError(f"--executor {executor}: cannot reach the Dask scheduler within {timeout:g} s ({what}); "
-                      f"is it running, are host and port (or the scheduler file) right?") from None
+    # (a connection attempt left running in a thread would hold distributed's
+    # state and hang the next Client of the process: the call stays here)
+    try:
+        return Client(timeout=timeout, **kw)
+    except Exception as e:  # noqa: BLE001 - a garbage reply, a bad file: one line, not a traceback
+        what = f"{type(e).__name__}: {' '.join(str(e).split())[:200]}"
+        raise SearchError(f"--executor {executor}: cannot reach the Dask scheduler within {timeout:g} s "
+                          f"({what}); is it running, are host and port (or the scheduler file) right?") from None
 
 
 def _check_executor(executor: str):
