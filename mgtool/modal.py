@@ -47,7 +47,7 @@ import scipy.linalg as sla
 from scipy.optimize import brentq, linear_sum_assignment
 
 from .errors import ModelError, ParameterError, SearchError
-from .model import ND, static_contact_search
+from .model import ND, implied_contact, static_contact_search
 from .params import ParameterSet
 
 #: stiffness keywords accepted by :func:`mesh_stiffness`
@@ -276,11 +276,8 @@ def _equilibrium(model, p, w, t, ks):
         if last[0] > 1e-9:
             return None, None
         dd = model.initial_mode(x, p, t, w)
-        if model.meshes:  # no load through a mesh (T_l = 0): its flank just touches, in the contact assumed
-            c = np.asarray(contact)
-            g = model.eval_guards(t, x, p, dc, w)[0]
-            touching = np.abs(np.where(c == 1, g[2::4], g[3::4])) < 1e-15
-            dd[2::ND] = np.where(touching, c, dd[2::ND])
+        if model.meshes:
+            dd[2::ND] = implied_contact(dd[2::ND], contact, model.eval_guards(t, x, p, dc, w)[0])
         dc[0::ND], dc[1::ND] = dd[0::ND], dd[1::ND]
         return (x, dc), dd[2::ND]
 

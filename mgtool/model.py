@@ -25,6 +25,7 @@ multiplied by the base radii in the torque equations (see docs/model.md).
 from __future__ import annotations
 
 import contextlib
+import itertools
 import math
 from dataclasses import dataclass
 from fractions import Fraction
@@ -212,6 +213,16 @@ PHASE_TILE_TOL = 1e-12
 STATIC_CONTACT_MESHES = 10
 
 
+def implied_contact(implied, contact, guards):
+    """The contact of each mesh that a static solution implies (``implied``,
+    from its twists), except where the flank assumed (``contact``) just
+    touches (no load through the mesh: the guard within 1e-15 of 0): that
+    contact stays."""
+    c = np.asarray(contact)
+    touching = np.abs(np.where(c == DRIVE, guards[2::4], guards[3::4])) < 1e-15
+    return np.where(touching, c, implied)
+
+
 def static_contact_search(n_meshes: int, attempt):
     """The loaded flank of every mesh at a static equilibrium.
 
@@ -224,7 +235,6 @@ def static_contact_search(n_meshes: int, attempt):
     flank), every mesh on its back flank (a reversed load), then every
     combination (up to :data:`STATIC_CONTACT_MESHES` meshes).  Returns the
     first result whose implied contact is the one assumed, or ``None``."""
-    import itertools
     n = n_meshes
     pending = [(DRIVE,) * n, (BACK,) * n]
     rest = itertools.product((DRIVE, BACK), repeat=n) if n <= STATIC_CONTACT_MESHES else iter(())

@@ -30,9 +30,9 @@ from typing import Sequence
 import casadi as ca
 import numpy as np
 
-from .errors import SolverError, MgtoolError
+from .errors import MgtoolError, ParameterError, SolverError
 from .fastcall import fast
-from .model import DRIVE, ND, static_contact_search
+from .model import DRIVE, ND, implied_contact, static_contact_search
 from .motor import operating_speed
 from .params import ParameterSet
 
@@ -57,7 +57,6 @@ class SolverOptions:
     max_events_per_period: int = 200
 
     def __post_init__(self):
-        from .errors import ParameterError  # (a ValueError: callers catching that still do)
         if self.method not in ("cvodes", "idas"):
             raise ParameterError(f"method {self.method!r} unknown; use 'cvodes' or 'idas'")
         for k, (lo, hi) in BOUNDS.items():
@@ -732,11 +731,7 @@ def static_equilibrium(model, p: ParameterSet, w_ref: float, t0: float = 0.0,
             # a prescribed drive lets the driving gear's static twist carry it
             # into another stiffness phase: solve again in that phase
             d[0::ND], d[1::ND] = dd[0::ND], dd[1::ND]
-        g = model.eval_guards(t0, xx, p, d, w_ref)[0]
-        c = np.asarray(contact)
-        # no load through a mesh: its flank just touches, in the contact assumed
-        touching = np.abs(np.where(c == DRIVE, g[2::4], g[3::4])) < 1e-15
-        dd[2::ND] = np.where(touching, c, dd[2::ND])
+        dd[2::ND] = implied_contact(dd[2::ND], contact, model.eval_guards(t0, xx, p, d, w_ref)[0])
         resid = np.max(np.abs(acc(q))) if len(q) else 0.0
         return (xx, dd, d, resid, scale), dd[2::ND]
 
@@ -820,7 +815,6 @@ def simulate(model, p: ParameterSet, t_end: float, options: SolverOptions = Solv
 
     ``t_end`` is refused outside ``(0, MAX_SIMULATE_CYCLES mesh periods]``
     and ``x0`` unless it holds ``model.nx`` finite numbers, before any work."""
-    from .errors import ParameterError
     from .model import check_call
     wall = _time.perf_counter()
     check_call(model, p, "simulate")
@@ -830,9 +824,9 @@ def simulate(model, p: ParameterSet, t_end: float, options: SolverOptions = Solv
     if x0 is not None:
         x0 = np.asarray(x0, dtype=float)  # (a non-number raises ValueError naming the value)
         if x0.shape != (model.nx,) or not np.all(np.isfinite(x0)):
+            got = "a non-finite one" if x0.shape == (model.nx,) else f"shape {x0.shape}"
             raise ParameterError(f"simulate: x0 must hold {model.nx} finite numbers (the states "
-                                 f"{', '.join(model.state_names)}), got {x0.shape[0] if x0.ndim == 1 else x0.shape} "
-                                 f"{'with a non-finite one' if x0.shape == (model.nx,) else ''}".rstrip())
+                                 f"{', '.join(model.state_names)}), got {got}")
     sim = Simulator(model, options, output_events, extra_outputs)
     w = operating_speed(model, p)
     pitch = sim._pitch_time(p, w) if model.meshes else None

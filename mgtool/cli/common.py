@@ -174,16 +174,21 @@ def solver_options(args):
 OUTPUT_OPTIONS = ("json", "plot", "save_params", "out")
 
 
+def _lookup(p: Path, path: str, option: str, what: str) -> None:
+    """A path the system can look up (not a name too long): else the option's error."""
+    try:
+        p.exists()
+    except OSError as e:
+        raise ParameterError(f"{option} {path[:80]}{'...' if len(path) > 80 else ''}: {e.strerror or e}; "
+                             f"give another {what} name") from None
+
+
 def check_output_path(path: str, option: str) -> None:
     """Fail now, before any work, if ``path`` cannot be written."""
     if option == "--json" and path == "-":
         return
     p = Path(path)
-    try:
-        p.exists()
-    except OSError as e:  # a name too long, a path the system cannot look up
-        raise ParameterError(f"{option} {path[:80]}{'...' if len(path) > 80 else ''}: {e.strerror or e}; "
-                             f"give another file name") from None
+    _lookup(p, path, option, "file")
     if p.is_dir():
         raise ParameterError(f"{option} {path}: is a directory; give a file name")
     parent = p.parent if str(p.parent) else Path(".")
@@ -257,11 +262,7 @@ def check_output_dir(path: str, option: str) -> None:
     """An output folder: an existing writable folder, or one that can be
     made (its nearest existing ancestor a writable folder)."""
     p = Path(path)
-    try:
-        p.exists()
-    except OSError as e:  # a name too long, a path the system cannot look up
-        raise ParameterError(f"{option} {path[:80]}{'...' if len(path) > 80 else ''}: {e.strerror or e}; "
-                             f"give another folder name") from None
+    _lookup(p, path, option, "folder")
     if p.exists() and not p.is_dir():
         raise ParameterError(f"{option} {path}: exists and is not a directory")
     probe_in = p.absolute()
