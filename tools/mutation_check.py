@@ -52,6 +52,13 @@ SWEEP_TESTS = ["tests/test_sweep_values.py",
                "tests/test_cli_success.py::test_sweep_sample_with_plot", "tests/test_sweep.py",
                "-k", "not kill_midway and not dask"]
 
+#: the steady state and its phase-by-phase integration
+STEADY_TESTS = ["tests/test_mutants_steady.py", "tests/test_phaseflow.py", "tests/test_periodic.py",
+                "tests/test_multistage.py", "tests/test_mutants.py", "tests/test_physics.py"]
+#: the train period of a multi-mesh model
+TRAIN_TESTS = ["tests/test_mutants_train_account.py", "tests/test_multistage.py", "tests/test_train_variants.py",
+               "tests/test_mutants.py", "tests/test_planetary.py"]
+
 #: per module: the functions whose bodies are mutated, the fast test subset
 TARGETS = {
     "mgtool/analysis/margins.py": (
@@ -80,6 +87,29 @@ TARGETS = {
         SWEEP_TESTS),
     "mgtool/study/sweep/point.py": (("compute_point", "_margins"), SWEEP_TESTS),
     "mgtool/study/sweep/store.py": (("assemble", "_var_table"), SWEEP_TESTS),
+    "mgtool/study/sweep/executor.py": (
+        ("run_sweep", "_run_locked", "connect_dask", "_scheduler_file_address", "_probe_scheduler",
+         "_check_executor"),
+        SWEEP_TESTS[:-2] + ["tests/test_sweep_parts.py", "tests/test_sweep_probe.py", "tests/test_sweep_guards.py",
+                            "tests/test_mutants_sweep_io.py", "-k", "not kill_midway and not dask"]),
+    "mgtool/solve/steady.py": (
+        ("steady_state", "train_section_cycles", "_periodic_over_cycles", "_analyse", "_tooth_passes",
+         "periodic_extension", "_result", "_free_flight", "_slow_mode", "SteadyState.summary"),
+        STEADY_TESTS),
+    "mgtool/solve/phaseflow.py": (
+        ("PhaseFlow.run", "PhaseFlow._integrate", "PhaseFlow._qscale", "PhaseFlow._grid", "_crossed_at_end"),
+        STEADY_TESTS),
+    "mgtool/solve/train.py": (("train_steady_state",), TRAIN_TESTS),
+    "mgtool/model/train_period.py": (("train_cycles_limit", "TrainPeriod.as_dict", "lcm_of_periods"), TRAIN_TESTS),
+    "mgtool/study/window_account.py": (
+        ("WindowAccount.half_period", "WindowAccount.in_half_periods", "WindowAccount.as_dict", "window_account",
+         "account_over", "required_at"),
+        ["tests/test_mutants_train_account.py", "tests/test_report.py::test_page_has_every_section_and_table"]),
+    "mgtool/util/jsonio.py": (
+        ("_generic_reason", "_plain", "strict", "_walk", "_is_null_at", "_reject_constant", "loads_strict",
+         "dumps", "write_json"),
+        ["tests/test_mutants_sweep_io.py", "tests/test_json_schemas.py", "tests/test_atomic.py",
+         "tests/test_hardening.py", "tests/test_hardening_leftovers.py"]),
 }
 
 #: the four mutations of issue 13: (module, original text, mutated text)
