@@ -422,8 +422,10 @@ def test_a_motion_without_a_period_is_recorded_by_its_sections():
 def test_case_a_brute_force_lands_on_the_continued_branch(model, case_a):
     """Stable continued orbits of case A (the lower branch before its fold,
     the upper after the other): a brute-force steady state at the same
-    parameter, started from the sweep's point on that side, is the same
-    motion (the dynamic factor and dte_pp within 1e-6 of the curve's range)."""
+    parameter, started from the sweep's point on that side (the nearest in
+    parameter and response: the up sweep's on the lower branch, the down
+    sweep's on the upper), is the same motion (the dynamic factor and dte_pp
+    within 1e-6 of the curve's range)."""
     from mgtool.solve.options import SolverOptions
     from mgtool.study.response_point import Context, solve_point
     p, c = case_a
@@ -434,9 +436,11 @@ def test_case_a_brute_force_lands_on_the_continued_branch(model, case_a):
     checked = 0
     for b in c.branches:
         stable = [q for q in b["points"][1:] if q.floquet["max_modulus"] < 0.9]
-        for q in stable[:2]:
-            sweep_pts = c.up if b["start"] == "up" else c.down
-            start = min(sweep_pts, key=lambda s: abs(s.value - q.value))
+        for q in stable[:2] + stable[2:][-2:]:  # both ends of the branch
+            span = c.up[-1].value - c.up[0].value
+            df = q.quantity("dynamic_factor", "mesh")
+            start = min(c.up + c.down, key=lambda s: abs(s.value - q.value) / span
+                        + abs(s.quantity("dynamic_factor", "mesh") - df) / rng)
             bf = solve_point(ctx, q.value, "check", start.dev, start.jacobian)
             assert abs(bf.quantity("dynamic_factor", "mesh") - q.quantity("dynamic_factor", "mesh")) < 1e-6 * rng
             assert abs(bf.quantity("dte_pp", "mesh") - q.quantity("dte_pp", "mesh")) < 1e-6 * rng_pp

@@ -47,6 +47,10 @@ from .response_point import Context, analyse_orbit
 CORRECTOR_ITERATIONS, EASY = 8, 4
 #: arclength steps (scaled units): start, least, most; growth after an easy step
 DS_MIN, DS_MAX, DS_GROW = 1e-5, 1.0, 1.5
+#: the tangent's turn over a step (cosine) below which the next step is
+#: halved, and above which an easy step lets it grow (the branch's bends are
+#: followed with points as close as its curvature asks)
+TURN_SHRINK, TURN_GROW = 0.95, 0.995
 #: relative step of the parameter difference G_m
 DM_REL = 1e-6
 #: branch points in a row that may fail the event-located verification (0: the
@@ -91,13 +95,28 @@ class _Problem:
         y1, _, _ = smap(p, w, coords, y)
         self.maps += 1
         g = (y1 - y) / self.s_y
+        self.last = (v, g)  # the point whose orbit the map holds (for derivatives)
         if not jac:
             return g, None, None
+        return (g,) + self.derivatives()
+
+    def G_u(self):
+        """``G_u`` and the map's Jacobian at the last evaluated point, from its
+        orbit, which the map still holds (no integration)."""
+        v, g = self.last
+        p, w, coords, smap = self._at(v[-1])
         J = smap.jacobian(p, w, coords)
-        Gu = (J - np.eye(len(y))) * (self.s_y[None, :] / self.s_y[:, None])
+        return (J - np.eye(len(g))) * (self.s_y[None, :] / self.s_y[:, None]), J
+
+    def derivatives(self):
+        """``[G_u G_m]`` and the map's Jacobian at the last evaluated point
+        (no evaluation of ``G`` there again; one more map for ``G_m``)."""
+        v, g = self.last
+        Gu, J = self.G_u()
         h = DM_REL * max(abs(v[-1]), 1.0)
         gh = self.G(np.r_[v[:-1], v[-1] + h])[0]
-        return g, np.column_stack([Gu, (gh - g) / h]), J
+        self.last = (v, g)
+        return np.column_stack([Gu, (gh - g) / h]), J
 
 
 def _tangent(A, t_prev):
@@ -108,20 +127,31 @@ def _tangent(A, t_prev):
 
 
 def _correct(pb: _Problem, v_pred, normal, B, tol, fresh: bool = False):
-    """Chord Newton from ``v_pred`` on ``G = 0`` and ``normal . (v - v_pred) = 0``
-    with the bordered matrix ``B`` (``fresh``: full Newton, the matrix of
-    every iterate: across a contact change the map's Jacobian jumps); the
+    """Newton from ``v_pred`` on ``G = 0`` and ``normal . (v - v_pred) = 0``:
+    the bordered matrix ``B`` improved by Broyden updates along the steps
+    (C. G. Broyden, Math. Comp. 19 (1965) 577-593; the arclength row is
+    linear, so its row stays exact), or ``fresh``: full Newton, the matrix of
+    every iterate (across a contact change the map's Jacobian jumps).  The
     converged point and its iterations (None where it does not converge or
-    runs off)."""
+    runs off).  The converged point is within ``10 tol`` of the last
+    evaluated one, whose orbit the map still holds (``pb.derivatives()``)."""
     v = v_pred.copy()
+    B = B.copy()
+    F_old = dv = None
+    n = len(v) - 1
     for it in range(1, CORRECTOR_ITERATIONS + 1):
         if fresh:
             g, A, _ = pb.G(v, jac=True)
             B = np.vstack([A, normal])
         else:
             g = pb.G(v)[0]
-        dv = np.linalg.solve(B, -np.r_[g, normal @ (v - v_pred)])
-        v = v + dv
+            if it == 1:  # G_u along the predicted point's own orbit (no integration); G_m kept
+                B[:n, :n] = pb.G_u()[0]
+        F = np.r_[g, normal @ (v - v_pred)]
+        if not fresh and F_old is not None:
+            B = B + np.outer(F - F_old - B @ dv, dv) / (dv @ dv)
+        dv = np.linalg.solve(B, -F)
+        v, F_old = v + dv, F
         if not np.all(np.isfinite(v)) or np.max(np.abs(dv)) > 1.0:
             return None, it
         if np.max(np.abs(g)) < tol and np.max(np.abs(dv)) < 10 * tol:
@@ -176,7 +206,7 @@ def continue_through_folds(ctx: Context, a, b, direction: int, lo: float, hi: fl
                    f"(a grazing contact or a non-smooth turn of the branch)")
             break
         try:
-            _, A_new, J_new = pb.G(v_new, jac=True)
+            A_new, J_new = pb.derivatives()  # at the corrector's last evaluation, within 10 tol of v_new
             t_new = _tangent(A_new, t)
         except (MgtoolError, np.linalg.LinAlgError) as e:
             msg = f"stopped at {ctx.param} = {v_new[-1] * pb.s_q:.9g}: {' '.join(str(e).split())}"
@@ -198,8 +228,11 @@ def continue_through_folds(ctx: Context, a, b, direction: int, lo: float, hi: fl
             turns += 1
         if pt is not None:
             res.points.append(pt)
+        turn = float(t_new @ t)  # cosine of the tangent's turn over the step
         v, t, A = v_new, t_new, A_new
-        if its <= EASY:
+        if turn < TURN_SHRINK:  # a sharp bend (a fold, a contact change): shorter steps through it
+            ds = max(0.5 * ds, DS_MIN)
+        elif its <= EASY and turn > TURN_GROW:
             ds = min(ds * DS_GROW, DS_MAX)
         if progress is not None:
             progress()
@@ -241,7 +274,7 @@ def _locate_fold(ctx, pb, v_a, t_a, A_a, v_b, t_b, tol) -> dict:
         vv, _ = _correct(pb, v_a + s * e, e, B, tol)
         if vv is None:
             break
-        _, A, J = pb.G(vv, jac=True)
+        A, J = pb.derivatives()
         tv = _tangent(A, t_a)
         f = float(tv[-1])
         best = (vv, tv, J)
