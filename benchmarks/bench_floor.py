@@ -72,10 +72,11 @@ from mgtool.study.sweep.point import _predicted, _warm_record
 class Floor:
     """One mesh period by raw CVODES, one call, same RHS and tolerances."""
 
-    def __init__(self, model, p, options: SolverOptions, cycles=None):
-        ss = steady_state(model, p, options)
-        # one mesh period (of the first mesh; a train section spans several)
-        self.x0, self.T = ss.solution.x[0], ss.period / ss.section_cycles
+    def __init__(self, model, p, options: SolverOptions, cycles=None, ss=None, whole_period=False):
+        ss = steady_state(model, p, options) if ss is None else ss
+        # one mesh period (of the first mesh; a train section spans several),
+        # or with ``whole_period`` the steady state's whole period
+        self.x0, self.T = ss.solution.x[0], ss.period / (1 if whole_period else ss.section_cycles)
         t, x = model._t, model._x
         f = model.f_ode(t, x, model._p, mode_from_state(model), model._w)
         n = model.nx // 2
@@ -84,7 +85,8 @@ class Floor:
         fz = ca.substitute(f, x, z * ca.DM(self.scale)) / ca.DM(self.scale)
         fz = ca.substitute(ca.substitute(fz, model._p, ca.DM(p.vector())), model._w, ca.DM(ss.solution.w_ref))
         self.F = ca.integrator("floor", options.method, {"x": z, "t": t, "ode": fz}, 0.0, self.T,
-                               {"abstol": options.atol, "reltol": options.rtol, "max_num_steps": 200000})
+                               {"abstol": options.atol, "reltol": options.rtol,
+                                "max_num_steps": 200000 * (ss.section_cycles if whole_period else 1)})
         self.best = math.inf
 
     def call(self):

@@ -146,29 +146,10 @@ def test_lcm_of_periods_examples():
 
 
 def three_stage(teeth=(20, 40, 20, 40, 20, 40)):
-    """Motor at prescribed speed -- three stages -- load (constant torque)."""
-    pars = [Parameter("Omega", "rad/s", 100.0, **POS), Parameter("T_l", "N m", 200.0),
-            Parameter("module", "m", 3e-3, **POS), Parameter("k_min", "N/m", 1.5e8, **POS),
-            Parameter("k_max", "N/m", 2.5e8, **POS), Parameter("c_m", "N s/m", 1500.0, lower=0.0)]
-    pars += [Parameter(f"z_{i + 1}", "1", float(z), lower=1.0, integer=True) for i, z in enumerate(teeth)]
-    b = ModelBuilder("three_stage", pars)
-    P = b.p
-    r = [P[f"z_{i + 1}"] * P["module"] * 0.5 * math.cos(math.radians(20)) for i in range(6)]
-    b.body("motor", 0.0, kinematic_speed=P["Omega"])
-    J = (3e-4, 1.2e-3, 8e-4, 3e-3, 2e-3, 1e-2)
-    names = ("p1", "w1", "p2", "w2", "p3", "w3")
-    for nm, j in zip(names, J):
-        b.body(nm, j)
-    b.body("load", 5e-2)
-    b.shaft("s0", "motor", "p1", 5e4, 3.0)
-    for s in range(3):
-        a, bb = names[2 * s], names[2 * s + 1]
-        b.mesh(f"stage{s + 1}", a, bb, r[2 * s], r[2 * s + 1], P[f"z_{2 * s + 1}"],
-               trapezoidal_stiffness(P["k_min"], P["k_max"], 1.6), P["c_m"], 1e-4, teeth_b=P[f"z_{2 * s + 2}"])
-        nxt = names[2 * s + 2] if s < 2 else "load"
-        b.shaft(f"s{s + 1}", bb, nxt, 1e5, 10.0)
-    b.torque("load", "load", lambda w: -P["T_l"])
-    return b.build()
+    """Motor at prescribed speed -- three stages -- load (constant torque):
+    ``models/three_stage.py`` with a short train period by default."""
+    from mgtool.models.three_stage import build
+    return build(teeth)
 
 
 def test_three_stage_period_steady_state_and_three_meshes(tmp_path):
