@@ -103,3 +103,43 @@ def test_ramp_term_is_first_order_exact():
     assert ramp[0] < 0.05 * frozen[0]
     # a negligible change is the plain exponential
     np.testing.assert_allclose(_ramp_terms(P[None], 1e-12 * P[None])[0], expm(P), rtol=1e-10, atol=1e-13)
+
+
+def test_block_structured_van_loan_exponential_against_scipy():
+    """The blocks (1, 1), (1, 2), (1, 3) of ``expm([[P, Q, 0], [0, P, I],
+    [0, 0, P]])`` computed on the block structure (``_expm_van_loan``, used
+    for many ramp pieces at once) against scipy's ``expm`` of the full
+    matrix and against the Pade of the full stack (``_expm_batch``), on stiff, decaying, badly scaled stacks (rows of angles 1e-5
+    against rates),
+    and ``_ramp_terms`` on a stack large enough to take that path against the
+    one-piece path, piece by piece."""
+    from mgtool.solve.section import STRUCTURED_FROM, _expm_van_loan
+    rng = np.random.default_rng(3)
+    for n, size in ((2, 150.0), (8, 200.0)):
+        k = 12
+        S = np.diag(np.r_[np.full(n // 2, 1e-5), np.ones(n - n // 2)])
+        G = rng.normal(size=(k, n, n)) * size / n
+        G -= (np.max(np.linalg.eigvals(G).real, axis=1) + 1.0)[:, None, None] * np.eye(n)  # decaying, as a damped train
+        P = S @ G @ np.linalg.inv(S)
+        Q = S @ (rng.normal(size=(k, n, n)) * 0.01 * size / n) @ np.linalg.inv(S)
+        F = _expm_van_loan(P, Q)
+        Z = np.zeros((k, 3 * n, 3 * n))
+        for j in range(3):
+            Z[:, j * n:(j + 1) * n, j * n:(j + 1) * n] = P
+        Z[:, :n, n:2 * n], Z[:, n:2 * n, 2 * n:] = Q, np.eye(n)
+        full = _expm_batch(Z)
+        for i in range(k):
+            ref = expm(Z[i])
+            for blk, Fb in enumerate(F):
+                want = ref[:n, blk * n:(blk + 1) * n]
+                # scipy (unbalanced) and the balanced Pade part by up to 2.5e-8 on these; the two
+                # balanced paths, on the structure and on the full stack, agree to round-off
+                assert np.max(np.abs(Fb[i] - want)) <= 1e-7 * np.max(np.abs(want))
+                same = full[i, :n, blk * n:(blk + 1) * n]
+                assert np.max(np.abs(Fb[i] - same)) <= 1e-11 * np.max(np.abs(same))
+        P2 = np.concatenate([P] * (STRUCTURED_FROM // k + 1))
+        Q2 = np.concatenate([Q] * (STRUCTURED_FROM // k + 1))
+        E = _ramp_terms(P2, Q2)
+        for i in range(k):
+            np.testing.assert_allclose(E[i], _ramp_terms(P[i:i + 1], Q[i:i + 1])[0], rtol=1e-9,
+                                       atol=1e-9 * np.max(np.abs(E[i])))
