@@ -148,3 +148,99 @@ def test_flag_variables_say_they_are_flags(study):
     for k in ("separation", "periodic"):
         assert ds[k].attrs.get("flag_values") == "0 1" and ds[k].attrs.get("flag_meanings") == "no yes"
     assert "flag_values" not in ds["mesh_force_max"].attrs
+
+
+def test_a_points_file_of_one_row_is_read(tmp_path):
+    """A header and a single point is a valid points file; a header alone is refused (mutant: ``len(rows)
+    < 2`` -> ``<= 2``, which refused a file of one point)."""
+    from mgtool.errors import ParameterError
+    from mgtool.study.sweep import read_points
+    f = tmp_path / "one.csv"
+    f.write_text("J_l,T_l\n1e-3,20\n")
+    assert read_points(f) == (("J_l", "T_l"), [(1e-3, 20.0)])
+    f.write_text("J_l,T_l\n")
+    with pytest.raises(ParameterError, match="at least one row"):
+        read_points(f)
+
+
+@pytest.mark.parametrize("method", ["lhs", "random"])
+def test_samples_stay_in_their_ranges_and_a_latin_hypercube_fills_every_stratum(method):
+    """Every drawn value lies in its range, linear or log-uniform; a Latin hypercube of n points has, in
+    each coordinate, exactly one point in each of the n equal strata (of the value, or of its logarithm
+    for a log-uniform range) -- the defining property of the design, checked here by counting (mutants:
+    ``ln lo + u (ln hi - ln lo)`` with either sign flipped; ``lo + u (hi + lo)``; ``r[2] and lo <= 0``
+    -> ``or``, which refused every log-uniform range)."""
+    import math
+    from mgtool.study.sweep import parse_range, sample_points
+    n = 16
+    ranges = dict([parse_range("T_l=16:24"), parse_range("J_l=geom:1e-4:1e-2")])
+    names, pts = sample_points(ranges, n, method, seed=5)
+    assert names == ("T_l", "J_l") and len(pts) == n
+    T = np.array([q[0] for q in pts])
+    J = np.array([q[1] for q in pts])
+    assert np.all((16 <= T) & (T <= 24)) and np.all((1e-4 <= J) & (J <= 1e-2))
+    if method == "lhs":
+        u_T = (T - 16) / 8
+        u_J = (np.log(J) - math.log(1e-4)) / (math.log(1e-2) - math.log(1e-4))
+        for u in (u_T, u_J):
+            assert sorted(np.floor(u * n).astype(int)) == list(range(n))
+
+
+def test_a_model_the_margins_cannot_read_still_gets_its_steady_values_and_every_mesh():
+    """kahraman_singh: no mesh that splits the train, so no MarginAnalysis; a point computing only the
+    steady state is computed all the same, with the second mesh ``viscous`` under its own names; balance
+    laws: the wheel's mean torque is zero, so the tooth mesh's mean force is T_drag / r_b and the viscous
+    mesh's (c q' of a periodic q) is zero.  Asking for margins fails the point with the reason
+    (mutants: ``"margins" in compute`` -> ``not in`` where the analysis is missing, which failed every
+    steady-only point of such a model; ``model.meshes[1:]`` -> ``[2:]``, which dropped the second mesh)."""
+    from mgtool.solve.options import SolverOptions
+    from mgtool.study.sweep.point import compute_point
+    p = load_model("kahraman_singh").default_params()
+    rec = compute_point("kahraman_singh", SolverOptions(), 1e-7, {}, (), (), ("steady",))
+    assert rec["status"] == "ok", rec["error"]
+    v = rec["values"]
+    assert v["mesh_force_mean"] == pytest.approx(p["T_drag"] / p["r_b"], rel=1e-6)
+    assert abs(v["mesh_force_mean_viscous"]) < 1e-6 * v["mesh_force_rms_viscous"]
+    assert v["mesh_force_min_viscous"] < 0 < v["mesh_force_max_viscous"] and v["separation_viscous"] == 0.0
+    rec = compute_point("kahraman_singh", SolverOptions(), 1e-7, {}, (), (), ("steady", "margins"))
+    assert rec["status"] == "failed" and "does not split the train" in rec["error"]
+
+
+def test_assemble_counts_done_and_failed_records_and_keeps_the_strings():
+    """Three points, one ok, one failed, one not computed: done 2, failed 1, not complete, statuses
+    ok / pending / failed, the values and strings of each record in its place; the string variables
+    are those of the quantities computed: motion_mode with margins, spectrum_kind with the spectrum only
+    (mutants: ``sum(1 ...)`` -> ``sum(2 ...)`` for the failed count; ``"spectrum" in`` -> ``not in``;
+    ``if k in txt`` -> ``not in``)."""
+    from mgtool.study.sweep import Study
+    from mgtool.study.sweep.store import assemble
+    pts = ((1e-3,), (2e-3,), (3e-3,))
+
+    def rec(status, strings, mean=math.nan, err=""):
+        return {"status": status, "error": err, "values": {"mesh_force_mean": mean}, "strings": strings,
+                "wall_time": 0.5}
+    st = Study("paper_4dof", {}, names=("J_l",), points=pts, compute=("steady", "margins"))
+    records = {0: rec("ok", {"motion_mode": "R1L0"}, 433.0), 2: rec("failed", {}, err="SolverError: x")}
+    ds = assemble(st, records, {})
+    assert ds.attrs["points_done"] == 2 and ds.attrs["points_failed"] == 1
+    assert ds.attrs["points_total"] == 3 and ds.attrs["complete"] == 0
+    assert list(ds["status"].values) == ["ok", "pending", "failed"]
+    assert list(ds["error"].values) == ["", "", "SolverError: x"]
+    assert list(ds["motion_mode"].values) == ["R1L0", "", ""]
+    assert ds["mesh_force_mean"].values[0] == 433.0 and np.isnan(ds["mesh_force_mean"].values[1:]).all()
+    assert "spectrum_kind" not in ds
+    st = Study("paper_4dof", {}, names=("J_l",), points=pts, compute=("steady", "spectrum"))
+    ds = assemble(st, {1: rec("ok", {"spectrum_kind": "periodic"}, 433.0)}, {})
+    assert list(ds["spectrum_kind"].values) == ["", "periodic", ""] and "motion_mode" not in ds
+    assert ds.attrs["points_failed"] == 0 and ds.attrs["points_done"] == 1
+
+
+def test_an_empty_or_non_positive_log_sampling_range_is_refused():
+    """lo < hi strictly, and lo > 0 for a log-uniform range (mutants: ``not lo < hi or (...)`` -> ``and``;
+    ``lo < hi`` -> ``lo <= hi``; ``lo <= 0`` -> ``lo < 0``)."""
+    from mgtool.errors import ParameterError
+    from mgtool.study.sweep import sample_points
+    for bad in ((2.0, 1.0, False), (1.0, 1.0, False), (0.0, 1.0, True), (-1.0, 1.0, True)):
+        with pytest.raises(ParameterError, match="give lo < hi"):
+            sample_points({"T_l": bad}, 2, "random", seed=0)
+    assert len(sample_points({"T_l": (-1.0, 1.0, False)}, 2, "random", seed=0)[1]) == 2
