@@ -445,3 +445,22 @@ def test_at_the_accuracy_floor_one_pair_within_tol_is_not_periodicity(T_drag):
     m = load_model("gear_rattle_1dof")
     ss = steady_state(m, m.params(T_drag=T_drag))
     assert not ss.periodic and "accuracy floor" in ss.method_note, ss.method_note
+
+
+def test_newton_after_a_short_run_in_where_every_start_stalls():
+    """paper_4dof at J_l = 7.5e-3 just above the upper jump (omega_s =
+    291.56 rad/s): Newton from the static equilibrium stalls on the strongly
+    nonlinear map. Ten run-in sections and Newton from there find the orbit
+    the plain run-in reaches after ~100 sections (its section state within
+    the run-in's own tolerance scale), at a quarter of the sections."""
+    from mgtool.solve.steady import SHORT_RUN_IN
+    m = load_model("paper_4dof")
+    p = m.params(J_l=7.5e-3).replace(omega_s=291.5577889447236)
+    ss = steady_state(m, p)
+    assert ss.periodic and ss.method == "newton", ss.method_note
+    assert f"from the state after {SHORT_RUN_IN} run-in sections" in ss.method_note
+    ref = steady_state(m, p, method="run_in", max_periods=400)
+    assert ref.periodic and ref.periods_run > 2.5 * ss.periods_run
+    a, b = ss.section_state(), ref.section_state()
+    assert np.max(np.abs(a.speed - b.speed)) < 1e-6 * np.ptp(ss.solution.x[:, m.nx // 2:])
+    assert ss.summary()["max"] == pytest.approx(ref.summary()["max"], rel=1e-6)  # the mesh force's

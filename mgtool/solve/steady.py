@@ -325,20 +325,22 @@ def steady_state(model, p: ParameterSet, options: SolverOptions = SolverOptions(
     smap = _section_map(sim, ncyc)
     smap.calls = smap.steps = 0
     note, nres, runs = "", None, 0
+    short, short_sections, short_coarse = None, 0, 0  # the short run-in before Newton's last try
     if method == "newton" and max_periods > 0:
         # from the given start (a neighbour's) and, where that fails, once
         # more from the static equilibrium before the run-in: with several
         # coexisting motions a neighbour's start can lead Newton astray where
         # the cold start converges (measured on the rattle model at Omega =
         # 1000 rad/s warm from 800: the run-in then landed on another motion)
-        tries = [(x0, jacobian, start is not None)]
+        tries = [(x0, jacobian, "the given start state" if start is not None else "the static equilibrium")]
         if start is not None:
-            tries.append((None, None, False))  # the static equilibrium, solved only if needed
-        notes = []
-        for x_try, J_try, warm in tries:
+            tries.append((None, None, "the static equilibrium"))  # solved only if needed
+        notes, labels = [], []
+        for x_try, J_try, origin in tries:
             if x_try is None:
                 x_try = static_equilibrium(model, p, w)
             x0 = x_try  # the run-in's start if this try fails (its Newton's iterate where usable)
+            labels.append(origin)
             y0 = coords.to_section(x_try, w)
             try:  # a matrix gone non-finite (overflow at extreme parameters): one clear failure
                 with np.errstate(over="ignore", invalid="ignore"):  # (checked: the error below says it)
@@ -359,18 +361,19 @@ def steady_state(model, p: ParameterSet, options: SolverOptions = SolverOptions(
                 raise SolverError(overflow_message(model, p, "the linearised section map"), t=0.0,
                                   mode=model.mode_name(model.initial_mode(x_try, p, 0.0, w)),
                                   state=x_try) from None
-            origin = "the given start state" if warm else "the static equilibrium"
             if nres.converged and rho < 1.0:
                 res = _analyse(model, p, w, sim, coords, nres.y, ncyc, analyse_periods, tol, options, nres)
                 if res is not None:
                     sol_run, mismatch, chord = res
+                    runs += short_sections - short_coarse  # the short run-in's sections (its maps counted)
                     how = (f"periodic with period {_period_text(1, ncyc)}; "
                            f"Newton shooting: {nres.steps} step(s), {runs} map evaluation(s) "
                            + (f"in all, the last run from {origin}" if notes else f"from {origin}")
                            + (f"{' and the given Jacobian' if J_try is not None else ''}; "
                               f"verified by the event-located flow (mismatch {mismatch:.2e} < tol {tol:g}"
                               + (f", after {chord} chord step(s) on it" if chord else "") + ")")
-                           + (f" [from the given start state: {notes[0]}]" if notes else ""))
+                           + (" [" + "; ".join(f"from {o}: {n}" for o, n in zip(labels, notes)) + "]"
+                              if notes else ""))
                     return _result(model, p, w, sim, sol_run, True, 1, runs + chord, mismatch, tol, how,
                                    "newton", nres.B + np.eye(len(y0)), mu, ncyc, analyse_periods, wall, 0.0,
                                    smap)
@@ -387,11 +390,33 @@ def steady_state(model, p: ParameterSet, options: SolverOptions = SolverOptions(
                 if np.all(np.isfinite(nres.y)) and nres.err < 1e-2 and rho < 1.0:
                     x0 = coords.to_state(nres.y, w)
             notes.append(note)
-        note = "; ".join(f"from {'the given start state' if i == 0 and start is not None else 'the static equilibrium'}: "
-                         f"{n}" for i, n in enumerate(notes)) + "; run-in used instead"
-    # run-in
-    out = _run_in(model, p, w, sim, coords, x0, tol, max_periods, min_periods, max_period_multiple,
-                  analyse_periods, options, wall, max_wall_time, ncyc, smap)
+            if len(tries) == len(notes) and short is None and max_periods > 2 * SHORT_RUN_IN \
+                    and not nres.converged:
+                # every start failed to converge: a few run-in sections towards the
+                # attracting motion, then Newton once more from there (after a jump
+                # of a sweep Newton's path from the neighbour and from the static
+                # equilibrium can both stall on the strongly nonlinear map where the
+                # motion attracts: paper_4dof at J_l = 7.5e-3, omega_s = 291.56 rad/s,
+                # 108 run-in sections against 10 and 6 maps).  Not where Newton
+                # converged to a fixed point that repels or fails the event-located
+                # check (the run-in decides those, as before)
+                x_before, c0 = x0, smap.calls
+                short = _run_in(model, p, w, sim, coords, x0, tol, SHORT_RUN_IN, min(min_periods, SHORT_RUN_IN),
+                                max_period_multiple, analyse_periods, options, wall, max_wall_time, ncyc, smap)
+                short_sections, short_coarse = short[3], smap.calls - c0
+                if short[1]:  # periodic already: the run-in's own result
+                    break
+                tries.append((np.asarray(short[0][1][0], float), None, f"the state after {short_sections} run-in sections"))
+        if short is not None and not short[1]:
+            x0 = x_before  # the run-in as without the short one (its verdicts need its whole history)
+        note = "; ".join(f"from {o}: {n}" for o, n in zip(labels, notes)) + "; run-in used instead"
+    # run-in (the short one's sections counted)
+    if short is not None and short[1]:
+        out = short
+    else:
+        out = _run_in(model, p, w, sim, coords, x0, tol, max_periods, min_periods, max_period_multiple,
+                      analyse_periods, options, wall, max_wall_time, ncyc, smap)
+        runs += short_sections - short_coarse
     sol_run, periodic, k_found, n_run, mismatch, t_tr, floor_hit = out
     msg = (f"periodic with period {_period_text(k_found, ncyc)} after {n_run} run-in sections, "
            f"mismatch {mismatch:.2e} < {tol:g}" if periodic else
@@ -411,6 +436,10 @@ def steady_state(model, p: ParameterSet, options: SolverOptions = SolverOptions(
     return _result(model, p, w, sim, sol_run, periodic, k_found, runs + n_run, mismatch, tol, msg,
                    "run_in", None if nres is None else nres.B + np.eye(nres.B.shape[0]), None, ncyc,
                    analyse_periods, wall, t_tr, smap)
+
+
+#: run-in sections before Newton's last try, where every start failed
+SHORT_RUN_IN = 10
 
 
 def _period_text(k, ncyc):
