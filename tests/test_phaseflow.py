@@ -13,7 +13,7 @@ import pytest
 from mgtool.model.loading import load_model
 from mgtool.solve.phaseflow import phase_flow
 from mgtool.solve.options import SolverOptions
-from mgtool.solve.steady import _cached_simulator, steady_state
+from mgtool.solve.steady import _cached_simulator, steady_simulator, steady_state
 
 
 def _both(model, p, sections=None):
@@ -130,3 +130,29 @@ def test_markers_on_phase_boundaries_are_logged_once(reading):
         np.testing.assert_allclose(t2, t1, rtol=0, atol=1e-11)
         if reading == "step":  # on the steps: at a stiffness change each
             assert all(np.min(np.abs(changes - t)) < 1e-12 for t in t2)
+
+
+@pytest.mark.parametrize("J_l", [3e-4, 2e-3, 7.5e-3])
+def test_an_output_event_exactly_zero_on_the_grid_is_logged(J_l):
+    """The markers K and L of the Table 2 reading are linear in the driving
+    angle, which is the phase flow's grid variable: a marker scaled by 1e-6
+    (the same zero, other units) reaches exactly 0 at a grid point. Both
+    integrations log it once a cycle at the marker's own instant (the
+    crossing counted in the interval it ends; it was lost to the cubic's
+    round-off at the interval's end, on one marker at each of these J_l)."""
+    from mgtool.analysis.margins import READINGS, load_for_reading
+    from mgtool.solve.solution import OutputEvent
+    m = load_for_reading("paper_4dof", READINGS["table2"])
+    kinds = list(m.marker_kinds)
+    extra = {f"tiny_{k}": 1e-6 * e for k, e in zip(kinds, m.marker_exprs)}
+    sim = steady_simulator(m, SolverOptions(), [OutputEvent(f"{k}_tiny", f"tiny_{k}", +1) for k in kinds], extra)
+    p = m.default_params().replace(J_l=J_l)
+    ss = steady_state(m, p, simulator=sim)
+    x0, w = ss.solution.x[0], ss.solution.w_ref
+    d0 = m.initial_mode(x0, p, 0.0, w)
+    for run in (sim.run(p, x0, 0.0, d0, w, sections=2), phase_flow(sim).run(p, x0, 0.0, d0, w, sections=2)):
+        for k in kinds:
+            own = [e.t for e in run[3] if e.kind == k]
+            tiny = [e.t for e in run[3] if e.kind == f"{k}_tiny"]
+            assert len(own) == len(tiny) == 2, (k, own, tiny)
+            np.testing.assert_allclose(tiny, own, rtol=0, atol=1e-11)

@@ -298,7 +298,12 @@ class Simulator:
         knots = np.concatenate([np.zeros((1,) + g0.shape), np.where(np.isnan(ext), 1.0, ext),
                                 np.ones((1,) + g0.shape)])
         val = g0 + knots * (c1 + knots * (c2 + knots * c3))
-        val[0], val[-1] = g0, g1
+        # the ends exactly as given: a value that is exactly 0 at a grid point
+        # (a marker linear in the phase flow's driving angle, on its grid) must
+        # count as crossed in the interval it ends, not be lost to the
+        # cubic's round-off at 1 (the knots of absent extrema sit there too)
+        val = np.where(knots >= 1.0, g1, val)
+        val[0] = g0
         v0, v1 = val[:-1], val[1:]
         up = (v0 < 0) & (v1 >= 0)
         down = (v0 > 0) & (v1 <= 0)
