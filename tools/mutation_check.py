@@ -136,9 +136,22 @@ NAMED_TESTS = {
 }
 
 
+#: the commit checked, resolved once at the start: the mutants' sources, the
+#: copy and the report are of this commit even if another lands meanwhile
+COMMIT = None
+
+
+def commit() -> str:
+    global COMMIT
+    if COMMIT is None:
+        COMMIT = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True,
+                                check=True).stdout.strip()
+    return COMMIT
+
+
 def head_text(module: str) -> str:
     """The committed text of ``module`` (what the copy holds)."""
-    return subprocess.run(["git", "show", f"HEAD:{module}"], cwd=ROOT, capture_output=True, text=True,
+    return subprocess.run(["git", "show", f"{commit()}:{module}"], cwd=ROOT, capture_output=True, text=True,
                           check=True).stdout
 
 
@@ -269,7 +282,7 @@ def named_mutants() -> list[Mutant]:
 # ------------------------------------------------------------------ running
 def make_copy() -> Path:
     tmp = Path(tempfile.mkdtemp(prefix="mgtool-mutants-"))
-    arch = subprocess.run(["git", "archive", "--format=tar", "HEAD"], cwd=ROOT, capture_output=True, check=True)
+    arch = subprocess.run(["git", "archive", "--format=tar", commit()], cwd=ROOT, capture_output=True, check=True)
     subprocess.run(["tar", "-x", "-C", str(tmp)], input=arch.stdout, check=True)
     (tmp / "mgtool" / "models").symlink_to(tmp / "models", target_is_directory=True)
     env = _env(tmp)
@@ -278,7 +291,7 @@ def make_copy() -> Path:
                            cwd=tmp, env=env, capture_output=True, text=True, check=True).stdout.split()
     if not all(Path(w).resolve().is_relative_to(tmp.resolve()) for w in where):
         raise SystemExit(f"the copy's mgtool is not the one imported: {where}")
-    print(f"copy of HEAD in {tmp}; imports {where[0]}", flush=True)
+    print(f"copy of {commit()[:10]} in {tmp}; imports {where[0]}", flush=True)
     return tmp
 
 
@@ -374,15 +387,11 @@ def main(argv=None):
     return 0 if named_ok else 1
 
 
-def _head():
-    return subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout.strip()
-
-
 def write_report(rows, counts, args, wall, quiet=False):
     gen = [r for r in rows if not r[0].named]
     killed = [r for r in gen if r[1].startswith("killed")]
     lines = ["# Mutation check", "",
-             f"Committed tree (HEAD {_head()[:10]}), {len(rows)} mutants, wall time {wall / 60:.1f} min; "
+             f"Committed tree ({commit()[:10]}), {len(rows)} mutants, wall time {wall / 60:.1f} min; "
              f"generated mutants per module: {args.per_module or 'all'} of "
              + ", ".join(f"{Path(k).name} {v}" for k, v in counts.items()) + f" (seed {args.seed}).", ""]
     if gen:
