@@ -3,7 +3,9 @@
 (``mgtool.util.jsonio``) that passed the rest of the suite.
 
 Each test checks one behaviour against something worked out independently
-and names in its docstring the mutant it kills (``tools/mutation_check.py``)."""
+and names in its docstring the mutant it kills (``tools/mutation_check.py``).
+The executor's subset runs with ``-k "not kill_midway and not dask"``: no test
+name here may contain either."""
 import socket
 
 import pytest
@@ -19,7 +21,7 @@ def _closed_port():
         return s.getsockname()[1]
 
 
-def test_connect_dask_timeout_error_names_the_function_then_the_argument():
+def test_the_connect_timeout_error_names_the_function_then_the_argument():
     """``connect_dask: timeout = 0 is not allowed``; the range (0, 3600] s holds at both ends: 0.5 s and
     3600 s are accepted (the closed port is then refused at once), 3600.5 s is not (mutants: the first
     two arguments of ``checks.number`` swapped, which wrote ``timeout: connect_dask = 0``; ``lo=0`` ->
@@ -38,7 +40,7 @@ def test_connect_dask_timeout_error_names_the_function_then_the_argument():
 
 
 @pytest.mark.parametrize("port", [1, 65535])
-def test_connect_dask_accepts_the_ports_at_both_ends_of_the_range(port):
+def test_the_scheduler_ports_at_both_ends_of_the_range_are_accepted(port):
     """Ports 1 and 65535 are valid TCP ports: the address is accepted and probed (nobody listens on them
     here: a SearchError naming the refused connection), where 0 and 65536 are refused as bad input
     (mutant: ``0 < int(port) < 65536`` -> ``1 < int(port) ...``, which refused port 1)."""
