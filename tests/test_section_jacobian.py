@@ -14,7 +14,8 @@ from scipy.linalg import expm
 from mgtool.model.loading import load_model
 from mgtool.model.motor import operating_speed
 from mgtool.solve.options import SolverOptions
-from mgtool.solve.section import SectionCoordinates, _expm_batch, _ramp_terms, _section_map
+from mgtool.solve.expm import _expm_batch, _ramp_terms
+from mgtool.solve.section import SectionCoordinates, _section_map
 from mgtool.solve.steady import steady_simulator, steady_state
 
 
@@ -113,7 +114,7 @@ def test_block_structured_van_loan_exponential_against_scipy():
     against rates),
     and ``_ramp_terms`` on a stack large enough to take that path against the
     one-piece path, piece by piece."""
-    from mgtool.solve.section import STRUCTURED_FROM, _expm_van_loan
+    from mgtool.solve.expm import STRUCTURED_FROM, _expm_van_loan
     rng = np.random.default_rng(3)
     for n, size in ((2, 150.0), (8, 200.0)):
         k = 12
