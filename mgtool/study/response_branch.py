@@ -44,7 +44,7 @@ from ..solve.section import _section_map
 from .response_point import Context, analyse_orbit
 
 #: corrector iterations at most, and the easy step after which ds grows
-CORRECTOR_ITERATIONS, EASY = 8, 4
+CORRECTOR_ITERATIONS, EASY = 8, 5
 #: arclength steps (scaled units): start, least, most; growth after an easy step
 DS_MIN, DS_MAX, DS_GROW = 1e-5, 1.0, 1.5
 #: the tangent's turn over a step (cosine) below which the next step is
