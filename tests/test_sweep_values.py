@@ -244,3 +244,30 @@ def test_an_empty_or_non_positive_log_sampling_range_is_refused():
         with pytest.raises(ParameterError, match="give lo < hi"):
             sample_points({"T_l": bad}, 2, "random", seed=0)
     assert len(sample_points({"T_l": (-1.0, 1.0, False)}, 2, "random", seed=0)[1]) == 2
+
+
+def test_an_infinite_end_point_is_named_as_such():
+    """The refusal names the end points, A and B, as given (mutant of the earlier sweep check: ``isfinite(a)
+    and isfinite(b)`` -> ``or``, whose axis went on to a generic 'values must be finite')."""
+    from mgtool.errors import ParameterError
+    from mgtool.study.sweep import parse_axis
+    for spec, ends in (("J_l=geom:1e-4:inf:5", "A = 0.0001, B = inf"), ("J_l=lin:-inf:1:5", "A = -inf, B = 1"),
+                       ("J_l=lin:1:inf:5", "A = 1, B = inf")):
+        with pytest.raises(ParameterError, match=f"the end points {ends} must be finite"):
+            parse_axis(spec)
+
+
+def test_the_points_file_limit_counts_the_data_rows(tmp_path, monkeypatch):
+    """With the limit lowered to 2 points: a header and 2 rows (and a comment) is read, 3 rows are refused
+    as 3 points (mutant of the earlier sweep check: ``len(rows) - 1`` -> ``- 2``, which counted one row
+    too few and let a file one point above the limit through)."""
+    import mgtool.study.sweep.grid as grid
+    from mgtool.errors import ParameterError
+    from mgtool.study.sweep import read_points
+    monkeypatch.setattr(grid, "MAX_POINTS", 2)
+    f = tmp_path / "p.csv"
+    f.write_text("J_l\n# a comment\n1e-3\n2e-3\n")
+    assert read_points(f)[1] == [(1e-3,), (2e-3,)]
+    f.write_text("J_l\n1e-3\n2e-3\n3e-3\n")
+    with pytest.raises(ParameterError, match="3 points, above the limit of 2 points"):
+        read_points(f)
