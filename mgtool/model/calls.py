@@ -10,6 +10,8 @@ import numpy as np
 from ..util.fastcall import fast
 from .params import ParameterSet
 
+#: the 16-point Gauss-Legendre rule on [-1, 1] (nodes, weights) of the phases' mean stiffness
+_GAUSS16 = np.polynomial.legendre.leggauss(16)
 
 class CompiledCalls:
     """Evaluating a :class:`~mgtool.model.hybrid.HybridModel`'s compiled functions
@@ -109,7 +111,10 @@ class CompiledCalls:
             f = self.__dict__["_phase_k_fn"] = ca.Function(
                 "phase_stiffness", [q, self._p], [ca.vertcat(*ex) if ex else ca.SX(0, 1)])
         s = np.atleast_1d(np.asarray(s, float))
-        v = np.array(f.map(len(s))(s[None, :], p.vector())).reshape(-1, len(s))
+        maps = self.__dict__.setdefault("_phase_k_maps", {})
+        if len(s) not in maps:
+            maps[len(s)] = f.map(len(s))
+        v = np.array(maps[len(s)](s[None, :], p.vector())).reshape(-1, len(s))
         out, i = [], 0
         for m in self.meshes:
             n = len(m.phases)
@@ -121,5 +126,5 @@ class CompiledCalls:
         """The mean stiffness (N/m) over each phase of every mesh (Gauss-
         Legendre, 16 points: exact for a linear phase, for a smooth curve to
         its smoothness)."""
-        x, wts = np.polynomial.legendre.leggauss(16)
+        x, wts = _GAUSS16
         return [k @ (wts / 2) for k in self.phase_stiffness(p, 0.5 * (x + 1))]
