@@ -50,7 +50,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SWEEP_TESTS = ["tests/test_sweep_values.py",
                "tests/test_cli_success.py::test_sweep_points_file_with_spectrum_and_floquet",
                "tests/test_cli_success.py::test_sweep_sample_with_plot", "tests/test_sweep.py",
-               "-k", "not kill_midway and not dask"]
+               "-k", "not kill_midway and not dask_local_cluster"]
 
 #: the steady state and its phase-by-phase integration
 STEADY_TESTS = ["tests/test_mutants_steady.py", "tests/test_phaseflow.py", "tests/test_periodic.py",
@@ -91,7 +91,7 @@ TARGETS = {
         ("run_sweep", "_run_locked", "connect_dask", "_scheduler_file_address", "_probe_scheduler",
          "_check_executor"),
         SWEEP_TESTS[:-2] + ["tests/test_sweep_parts.py", "tests/test_sweep_probe.py", "tests/test_sweep_guards.py",
-                            "tests/test_mutants_sweep_io.py", "-k", "not kill_midway and not dask"]),
+                            "tests/test_mutants_sweep_io.py", "-k", "not kill_midway and not dask_local_cluster"]),
     "mgtool/solve/steady.py": (
         ("steady_state", "train_section_cycles", "_periodic_over_cycles", "_analyse", "_tooth_passes",
          "periodic_extension", "_result", "_free_flight", "_slow_mode", "SteadyState.summary"),
