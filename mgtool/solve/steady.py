@@ -406,7 +406,8 @@ def steady_state(model, p: ParameterSet, options: SolverOptions = SolverOptions(
                 short_sections, short_coarse = short[3], smap.calls - c0
                 if short[1]:  # periodic already: the run-in's own result
                     break
-                tries.append((np.asarray(short[0][1][0], float), None, f"the state after {short_sections} run-in sections"))
+                after = np.asarray(short[0][1][0], float)  # the state where its analysed run starts
+                tries.append((after, None, f"the state after {short_sections} run-in sections"))
         if short is not None and not short[1]:
             x0 = x_before  # the run-in as without the short one (its verdicts need its whole history)
         note = "; ".join(f"from {o}: {n}" for o, n in zip(labels, notes)) + "; run-in used instead"
