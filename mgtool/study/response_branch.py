@@ -77,6 +77,7 @@ class _Problem:
     def __init__(self, ctx: Context, s_y, s_q):
         self.ctx, self.s_y, self.s_q = ctx, np.asarray(s_y, float), float(s_q)
         self.maps = 0
+        self.last = None  # (v, G(v)) of the last evaluation while the map holds its orbit
 
     def _at(self, m):
         p = self.ctx.params(m * self.s_q)
@@ -103,6 +104,8 @@ class _Problem:
     def G_u(self):
         """``G_u`` and the map's Jacobian at the last evaluated point, from its
         orbit, which the map still holds (no integration)."""
+        if self.last is None:
+            raise RuntimeError("G_u needs the orbit of the last evaluated point: evaluate G there first")
         v, g = self.last
         p, w, coords, smap = self._at(v[-1])
         J = smap.jacobian(p, w, coords)
@@ -111,11 +114,11 @@ class _Problem:
     def derivatives(self):
         """``[G_u G_m]`` and the map's Jacobian at the last evaluated point
         (no evaluation of ``G`` there again; one more map for ``G_m``)."""
-        v, g = self.last
         Gu, J = self.G_u()
+        v, g = self.last
         h = DM_REL * max(abs(v[-1]), 1.0)
         gh = self.G(np.r_[v[:-1], v[-1] + h])[0]
-        self.last = (v, g)
+        self.last = None  # the map holds the orbit at v + h now: no derivatives until the next G
         return np.column_stack([Gu, (gh - g) / h]), J
 
 
