@@ -78,6 +78,7 @@ class _Problem:
         self.ctx, self.s_y, self.s_q = ctx, np.asarray(s_y, float), float(s_q)
         self.maps = 0
         self.last = None  # (v, G(v)) of the last evaluation while the map holds its orbit
+        self._derivs = None  # the derivatives at the last evaluated point, once taken
 
     def _at(self, m):
         p = self.ctx.params(m * self.s_q)
@@ -96,7 +97,7 @@ class _Problem:
         y1, _, _ = smap(p, w, coords, y)
         self.maps += 1
         g = (y1 - y) / self.s_y
-        self.last = (v, g)  # the point whose orbit the map holds (for derivatives)
+        self.last, self._derivs = (v, g), None  # the point whose orbit the map holds (for derivatives)
         if not jac:
             return g, None, None
         return (g,) + self.derivatives()
@@ -113,13 +114,17 @@ class _Problem:
 
     def derivatives(self):
         """``[G_u G_m]`` and the map's Jacobian at the last evaluated point
-        (no evaluation of ``G`` there again; one more map for ``G_m``)."""
+        (no evaluation of ``G`` there again; one more map for ``G_m``; asked
+        again before the next ``G``, the same)."""
+        if self.last is None and self._derivs is not None:
+            return self._derivs
         Gu, J = self.G_u()
         v, g = self.last
         h = DM_REL * max(abs(v[-1]), 1.0)
         gh = self.G(np.r_[v[:-1], v[-1] + h])[0]
-        self.last = None  # the map holds the orbit at v + h now: no derivatives until the next G
-        return np.column_stack([Gu, (gh - g) / h]), J
+        self.last = None  # the map holds the orbit at v + h now: no G_u until the next G
+        self._derivs = (np.column_stack([Gu, (gh - g) / h]), J)
+        return self._derivs
 
 
 def _tangent(A, t_prev):
