@@ -31,7 +31,10 @@ def test_an_interrupted_report_leaves_the_old_folder_whole(tmp_path, sig, group)
     before = _tree(out)
     p = subprocess.Popen([sys.executable, "-m", "mgtool", "report", "paper", "--quick", "--out", str(out),
                           "--no-progress"], cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                         text=True, start_new_session=True)
+                         text=True, start_new_session=True,
+                         # Ctrl-C as from a terminal, also where the suite runs as a background job
+                         # (which starts its children with SIGINT ignored, and mgtool keeps it so)
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         # ready: the new report has begun writing its files (in its staging folder)
         deadline = time.time() + 150
