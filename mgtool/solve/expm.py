@@ -114,16 +114,14 @@ def _bt_mul(X, Y):
 
 
 def _bt_comb(*terms):
-    """``sum c_i X_i`` of block triangular matrices (``(c, X)`` pairs; ``X``
-    None: the identity)."""
+    """``sum c_i X_i`` of block triangular matrices (``(c, X)`` pairs, the
+    first ``X`` a matrix; ``X`` None: the identity)."""
     out = None
     for c, X in terms:
-        if X is None:
-            continue
-        out = tuple(c * x for x in X) if out is None else tuple(o + c * x for o, x in zip(out, X))
-    for c, X in terms:
-        if X is None:
+        if X is None:  # c I: on the diagonal block only
             out = (out[0] + c * np.eye(out[0].shape[-1]),) + out[1:]
+        else:
+            out = tuple(c * x for x in X) if out is None else tuple(o + c * x for o, x in zip(out, X))
     return out
 
 
