@@ -446,3 +446,88 @@ def test_case_a_brute_force_lands_on_the_continued_branch(model, case_a):
             assert abs(bf.quantity("dte_pp", "mesh") - q.quantity("dte_pp", "mesh")) < 1e-6 * rng_pp
             checked += 1
     assert checked >= 3
+
+
+def test_frequency_axes_extend_linearly_past_the_points():
+    """The top axes' conversion past the first and last point (the plot's
+    margins) continues the end slopes, so the ticks there keep distinct
+    values (clamped, they all read the end value and their labels pile up),
+    and it inverts exactly."""
+    from mgtool.study.response_plots import _interp
+    x, y = np.array([1.0, 2.0, 4.0]), np.array([10.0, 30.0, 50.0])
+    assert _interp(0.0, x, y) == pytest.approx(-10.0, abs=1e-12)  # slope 20 before the first point
+    assert _interp(5.0, x, y) == pytest.approx(60.0, abs=1e-12)  # slope 10 after the last
+    assert _interp(3.0, x, y) == pytest.approx(40.0, abs=1e-12)
+    v = np.linspace(-1.0, 6.0, 15)
+    assert np.allclose(_interp(_interp(v, x, y), y, x), v, rtol=0, atol=1e-12)
+    assert len(np.unique(_interp(np.array([-1.0, 0.0, 0.5]), x, y))) == 3
+
+
+def test_order_harmonics_by_recurrence_match_cos_and_sin():
+    """The waterfall's cos(pi k u), sin(pi k u) built by the angle-addition
+    recurrence equal the exact values at every order integrated, over many
+    turns of the mesh angle (u in pitches, up to ~1e4: a long run's tooth
+    index), to the rounding of the angle itself (pi k u, as the direct
+    cos(pi k u) has it too); the reference reduces u modulo 2 first
+    (math.fmod is exact)."""
+    import casadi as ca
+    from mgtool.study.response_point import _harmonics, order_indices
+    orders = order_indices(0, 0)
+    u = ca.SX.sym("u")
+    pairs = _harmonics(u, orders)
+    assert [k for k, _ in pairs] == list(orders)
+    f = ca.Function("h", [u], [ca.vertcat(*[c for _, (c, s) in pairs] + [s for _, (c, s) in pairs])])
+    for val in (0.0, 0.3, 1.75, 123.456, 9876.54321):
+        got = np.array(f(val)).ravel()
+        k = np.array(orders, float)
+        r = math.fmod(val, 2.0)
+        want = np.r_[np.cos(np.pi * k * r), np.sin(np.pi * k * r)]
+        allowed = 1e-14 + 4 * np.r_[k, k] * np.pi * abs(val) * np.finfo(float).eps
+        assert np.all(np.abs(got - want) < allowed), val
+    assert [k for k, _ in _harmonics(u, (2, 4, 6))] == [2, 4, 6]
+
+
+def test_context_frame_is_cached_per_parameter_set_and_bounded(model):
+    """A curve's context gives the same frame (operating speed, section
+    coordinates, cycles) from its cache as computed afresh, a different
+    one for another parameter value, and keeps at most FRAMES_KEPT."""
+    from mgtool.model.motor import operating_speed
+    from mgtool.solve.options import SolverOptions
+    from mgtool.study import response_point as rp
+    base = ks.case(model, "A")
+    ctx = rp.Context(model, base, "Omega", SolverOptions(), 1e-8)
+    values = np.linspace(1100.0, 2900.0, rp.FRAMES_KEPT + 3)
+    for v in values:
+        p = ctx.params(v)
+        w, coords, ncyc = ctx.frame(p)
+        assert w == pytest.approx(operating_speed(model, p), rel=1e-15)
+        assert ctx.frame(p)[0] == w and ncyc >= 1
+    assert len(ctx._frames) == rp.FRAMES_KEPT
+    assert ctx.frame(ctx.params(values[0]))[0] == pytest.approx(operating_speed(model, ctx.params(values[0])))
+
+
+def test_the_corrector_gives_up_on_a_residual_that_does_not_fall():
+    """A corrector whose residual stays put is given up after STALLS
+    stalled iterates (the caller halves the step) instead of running all
+    CORRECTOR_ITERATIONS maps; one that falls is followed to convergence."""
+    from mgtool.study import response_branch as rb
+
+    class Stub:
+        def __init__(self, g):
+            self.g, self.calls = g, 0
+
+        def G(self, v, jac=False):
+            self.calls += 1
+            return np.atleast_1d(self.g(v)), None, None
+
+        def G_u(self):
+            return np.eye(1), np.eye(1)
+
+    B = np.eye(2)
+    flat = Stub(None)
+    flat.g = lambda v: 1e-3 * 0.95 ** flat.calls  # falls by 5 % an iterate, wherever the step goes
+    v, its = rb._correct(flat, np.zeros(2), np.array([0.0, 1.0]), B, 1e-8)
+    assert v is None and its == rb.STALLS + 1 and flat.calls == rb.STALLS + 1 < rb.CORRECTOR_ITERATIONS
+    lin = Stub(lambda v: v[0] - 1e-3)  # G = u - u*: Newton lands in one step
+    v, its = rb._correct(lin, np.zeros(2), np.array([0.0, 1.0]), B, 1e-8)
+    assert v is not None and abs(v[0] - 1e-3) < 1e-12 and its == 2

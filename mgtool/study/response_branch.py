@@ -51,6 +51,13 @@ DS_MIN, DS_MAX, DS_GROW = 1e-5, 1.0, 1.5
 #: halved, and above which an easy step lets it grow (the branch's bends are
 #: followed with points as close as its curvature asks)
 TURN_SHRINK, TURN_GROW = 0.95, 0.995
+#: the corrector gives up after STALLS iterates in a row that keep above
+#: STALL_RATIO of the residual before them (above STALL_ABOVE tol; below, the
+#: map's noise decides; the caller then halves the step).  Measured on the
+#: paper model's loop at 200 points: 15 of 108 correctors ran their 8
+#: iterations without converging, most of them stuck from the second on;
+#: with the rule 80 -> 76 steps, the folds the same to 1e-6 rad/s
+STALLS, STALL_RATIO, STALL_ABOVE = 2, 0.9, 100.0
 #: relative step of the parameter difference G_m
 DM_REL = 1e-6
 #: branch points in a row that may fail the event-located verification (0: the
@@ -141,12 +148,16 @@ def _correct(pb: _Problem, v_pred, normal, B, tol, fresh: bool = False):
     linear, so its row stays exact), or ``fresh``: full Newton, the matrix of
     every iterate (across a contact change the map's Jacobian jumps).  The
     converged point and its iterations (None where it does not converge or
-    runs off).  The converged point is within ``10 tol`` of the last
+    runs off, or after ``STALLS`` iterates in a row that keep above
+    ``STALL_RATIO`` of the residual before them, while it is above
+    ``STALL_ABOVE`` tol: the step is then halved, as after a failure).  The
+    converged point is within ``10 tol`` of the last
     evaluated one, whose orbit the map still holds (``pb.derivatives()``)."""
     v = v_pred.copy()
     B = B.copy()
     F_old = dv = None
     n = len(v) - 1
+    stalls, err_old = 0, math.inf
     for it in range(1, CORRECTOR_ITERATIONS + 1):
         if fresh:
             g, A, _ = pb.G(v, jac=True)
@@ -162,8 +173,13 @@ def _correct(pb: _Problem, v_pred, normal, B, tol, fresh: bool = False):
         v, F_old = v + dv, F
         if not np.all(np.isfinite(v)) or np.max(np.abs(dv)) > 1.0:
             return None, it
-        if np.max(np.abs(g)) < tol and np.max(np.abs(dv)) < 10 * tol:
+        err = float(np.max(np.abs(g)))
+        if err < tol and np.max(np.abs(dv)) < 10 * tol:
             return v, it
+        stalls = stalls + 1 if err > STALL_RATIO * err_old and err > STALL_ABOVE * tol else 0
+        if stalls >= STALLS:
+            return None, it
+        err_old = err
     return (v, it) if np.max(np.abs(pb.G(v)[0])) < tol else (None, it)
 
 

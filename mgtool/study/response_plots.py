@@ -41,6 +41,17 @@ def _regions(pts, mesh):
     return out
 
 
+def _interp(v, x, y):
+    """``y(v)`` interpolated on the increasing ``x``, extended linearly past
+    its ends by the end intervals' slopes (the axes' margins lie outside the
+    points: clamped there, the top axes' ticks would pile up at the ends)."""
+    v = np.asarray(v, float)
+    out = np.interp(v, x, y)
+    lo, hi = v < x[0], v > x[-1]
+    out = np.where(lo, y[0] + (v - x[0]) * (y[1] - y[0]) / (x[1] - x[0]), out)
+    return np.where(hi, y[-1] + (v - x[-1]) * (y[-1] - y[-2]) / (x[-1] - x[-2]), out)
+
+
 def _frequency_axes(ax, curve):
     """Top axes: mesh frequency (Hz) and speed (rpm), where they change
     monotonically with the parameter (interpolated between the points)."""
@@ -55,9 +66,9 @@ def _frequency_axes(ax, curve):
     f, r = f[idx], r[idx]
     if len(x) < 2 or not (np.all(np.diff(f) > 0) and np.all(np.diff(r) > 0)):
         return False
-    top = ax.secondary_xaxis("top", functions=(lambda v: np.interp(v, x, f), lambda v: np.interp(v, f, x)))
+    top = ax.secondary_xaxis("top", functions=(lambda v: _interp(v, x, f), lambda v: _interp(v, f, x)))
     top.set_xlabel("mesh frequency [Hz]")
-    rpm = ax.secondary_xaxis(1.16, functions=(lambda v: np.interp(v, x, r), lambda v: np.interp(v, r, x)))
+    rpm = ax.secondary_xaxis(1.16, functions=(lambda v: _interp(v, x, r), lambda v: _interp(v, r, x)))
     rpm.set_xlabel("speed of the driving gear [rpm]")
     return True
 

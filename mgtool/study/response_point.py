@@ -87,6 +87,24 @@ def order_indices(mesh_index: int, waterfall: int) -> tuple:
     return tuple(2 * n for n in HARMONIC_ORDERS)
 
 
+def _harmonics(u, orders):
+    """``(k, (cos(pi k u), sin(pi k u)))`` for the ``orders`` ``k``, by the
+    angle-addition recurrence from ``cos(pi u)``, ``sin(pi u)``: two
+    transcendental evaluations in the right-hand side instead of two per
+    order (the waterfall's 16 orders: 32; measured on paper_4dof, a
+    stiffness phase with the 41 quadratures took 2.4 ms against 1.4 ms
+    without them).  Rounding grows by ~k ulp, against the integration
+    tolerance's 1e-10."""
+    c1, s1 = ca.cos(ca.pi * u), ca.sin(ca.pi * u)
+    c, s, out, want = c1, s1, [], set(orders)
+    for k in range(1, max(orders) + 1):
+        if k > 1:
+            c, s = c * c1 - s * s1, s * c1 + c * s1
+        if k in want:
+            out.append((k, (c, s)))
+    return out
+
+
 def response_simulator(model, options: SolverOptions, waterfall: int = 0) -> Simulator:
     """The steady state's simulator with the response's quadratures and
     events (module docstring), compiled once per model, options and mesh."""
@@ -107,9 +125,9 @@ def response_simulator(model, options: SolverOptions, waterfall: int = 0) -> Sim
         extra[f"{m.name}_te_squared"] = te * te
         extra[f"{m.name}_drive_time"] = ca.if_else(contact > 0, 1.0, 0.0)
         extra[f"{m.name}_back_time"] = ca.if_else(contact < 0, 1.0, 0.0)
-        for k in order_indices(j, waterfall):
-            extra[f"{m.name}_cos_{k}"] = force * ca.cos(ca.pi * k * u)
-            extra[f"{m.name}_sin_{k}"] = force * ca.sin(ca.pi * k * u)
+        for k, (ck, sk) in _harmonics(u, order_indices(j, waterfall)):
+            extra[f"{m.name}_cos_{k}"] = force * ck
+            extra[f"{m.name}_sin_{k}"] = force * sk
         quads += [f"{m.name}_transmission_error"] + [n for n in extra if n.startswith(f"{m.name}_")
                                                      and n not in quads]
         events += [OutputEvent(f"{m.name}_te_{kind}", f"{m.name}_transmission_error", sign, True)
@@ -184,6 +202,10 @@ class Point:
         return out
 
 
+#: parameter sets whose frame a curve's context keeps
+FRAMES_KEPT = 8
+
+
 class Context:
     """What every point of one curve shares: the model, the base parameter
     set, the parameter, the solver options, the steady-state tolerance, the
@@ -201,9 +223,19 @@ class Context:
         return self.base.replace(**{self.param: float(value)})
 
     def frame(self, p):
-        """``(w, coords, section cycles)`` at a parameter set."""
-        w = operating_speed(self.model, p)
-        return w, SectionCoordinates(self.model, p), train_section_cycles(self.model, p, w)
+        """``(w, coords, section cycles)`` at a parameter set (the last few
+        kept: a continuation step asks for the same ones again and again,
+        and the motor's operating speed is a root search)."""
+        key = tuple(p.vector())
+        cache = self.__dict__.setdefault("_frames", {})
+        hit = cache.get(key)
+        if hit is None:
+            w = operating_speed(self.model, p)
+            hit = (w, SectionCoordinates(self.model, p), train_section_cycles(self.model, p, w))
+            if len(cache) >= FRAMES_KEPT:
+                cache.pop(next(iter(cache)))
+            cache[key] = hit
+        return hit
 
 
 def floquet_reading(mu) -> dict:
