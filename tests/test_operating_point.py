@@ -46,3 +46,46 @@ def test_bracketed_root_ends_and_bad_bracket():
     assert bracketed_root(g, 1.0, 2.0, -1.0, 0.0) == 2.0
     with pytest.raises(ValueError):
         bracketed_root(g, 3.0, 4.0, 1.0, 2.0)
+
+
+@pytest.mark.parametrize("f, df, lo, hi, root, most", [
+    (lambda x: x ** 3 - 2, lambda x: 3 * x ** 2, 0.0, 5.0, 2 ** (1 / 3), 12),
+    (lambda x: math.atan(x - 1.0), lambda x: 1 / (1 + (x - 1.0) ** 2), -30.0, 50.0, 1.0, 20),
+])
+def test_bracketed_root_stops_once_newton_has_converged(f, df, lo, hi, root, most):
+    """Once Newton's step is below the tolerance the root is returned: the
+    rounding noise of f at the root (|f| no longer halving) does not send it
+    into bisections from the far end of the bracket (it took ~40 more)."""
+    calls = []
+
+    def g(x):
+        calls.append(x)
+        return f(x), df(x)
+
+    r = bracketed_root(g, lo, hi, f(lo), f(hi))
+    assert r == pytest.approx(root, abs=1e-13)
+    assert len(calls) <= most
+
+
+def test_operating_speed_of_the_paper_motor_in_few_evaluations(monkeypatch):
+    """The paper motor's torque balance: the root in under 12 evaluations
+    (47-49 before the converged Newton step ended the search), the same
+    root as brentq's (test_operating_speed_equals_brentq)."""
+    import mgtool.model.motor as mo
+    m = load_model("paper_4dof")
+    counts = []
+    orig = mo.bracketed_root
+
+    def counting(f, *a, **k):
+        n = [0]
+
+        def g(v):
+            n[0] += 1
+            return f(v)
+        out = orig(g, *a, **k)
+        counts.append(n[0])
+        return out
+    monkeypatch.setattr(mo, "bracketed_root", counting)
+    for om in (100.0, 400.0, 700.0):
+        operating_speed(m, m.params(J_l=7.5e-3, omega_s=om))
+    assert counts and max(counts) < 12, counts

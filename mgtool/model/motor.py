@@ -209,6 +209,12 @@ def bracketed_root(f, lo: float, hi: float, f_lo: float, f_hi: float, xtol: floa
             b = v
         step = -fv / dv if dv != 0 else math.inf
         new = v + step
+        if abs(step) <= xtol + rtol * abs(v) and min(a, b) <= new <= max(a, b):
+            # converged: a Newton step below the tolerance inside the bracket
+            # (tested before the halving rule, which the rounding noise of
+            # |f| at the root trips: it bisected ~40 more times from the far
+            # end of the bracket, 47 evaluations against 6 on paper_4dof)
+            return new
         if not (min(a, b) < new < max(a, b)) or abs(fv) > 0.5 * last:
             new = 0.5 * (a + b)
             step = new - v

@@ -15,7 +15,8 @@ difference.  Predictor: the tangent, the null vector of ``[G_u G_m]``
 (Keller's pseudo-arclength method: H. B. Keller, "Numerical solution of
 bifurcation and nonlinear eigenvalue problems", in Applications of
 Bifurcation Theory, Academic Press, 1977, 359-384); corrector: chord Newton
-on ``G = 0`` and the arclength condition with the last point's matrix.
+on ``G = 0`` and the arclength condition with the last point's matrix
+(Broyden updates), full Newton from the same prediction where it fails.
 Each branch point is then verified and analysed on the event-located flow
 (:func:`mgtool.study.response_point.analyse_orbit`), stable or not.
 
@@ -218,8 +219,12 @@ def continue_through_folds(ctx: Context, a, b, direction: int, lo: float, hi: fl
                     v_new, its = None, 0
                 if v_new is not None:
                     break
-                if ds > 64 * DS_MIN:  # full Newton only on short steps (a non-smooth stretch)
-                    break
+                # full Newton from the same prediction once the chord corrector failed,
+                # before the step is halved (a contact change between the points: the
+                # map's Jacobian jumps there).  Measured on the paper model's loop at
+                # 200 points: 595 -> 462 maps, 76 -> 54 steps, 10.8 -> 7.1 s CPU; with
+                # full Newton only on steps below 64 DS_MIN, the chord corrector failed
+                # 14 times around omega_s = 185.85 rad/s as the step halved
             if v_new is not None:
                 break
             ds *= 0.5
