@@ -49,6 +49,7 @@ from scipy.optimize import linear_sum_assignment
 from ..errors import ArgumentTypeError, ModelError, ParameterError
 from ..util.atomic import save_figure
 from ..util import checks
+from ..util.fastcall import fast
 from ..model.elements import ND
 from ..model.statics import implied_contact, static_contact_search
 from ..model.params import ParameterSet
@@ -118,19 +119,21 @@ def _equilibrium(model, p, w, t, ks):
         d[ND * j + 3] = k
     last = [None]
 
+    f_ode, f_jac = fast(model.f_ode, model), fast(model.f_jac, model)  # (buffered: ~1 us a call, not ~50)
+
     def attempt(contact):
         dc = d.copy()
         dc[2::ND] = contact
         x = x0.copy()
         for _ in range(30):
-            acc = np.array(model.f_ode(t, x, pv, dc, w)).ravel()[n:]
-            Aqq = np.array(model.f_jac(t, x, pv, dc, w))[n:, :n]
+            acc = f_ode(t, x, pv, dc, w).ravel()[n:]
+            Aqq = f_jac(t, x, pv, dc, w)[n:, :n]
             dq = np.linalg.lstsq(Aqq, -acc, rcond=None)[0]
             x[:n] += dq
             if np.max(np.abs(dq)) <= 1e-13 * max(1.0, float(np.max(np.abs(x[:n])))):
                 break
-        acc = np.array(model.f_ode(t, x, pv, dc, w)).ravel()[n:]
-        Aqq = np.array(model.f_jac(t, x, pv, dc, w))[n:, :n]
+        acc = f_ode(t, x, pv, dc, w).ravel()[n:]
+        Aqq = f_jac(t, x, pv, dc, w)[n:, :n]
         ref = float(np.max(np.abs(Aqq))) * max(float(np.max(np.abs(x[:n]))), 1e-12) + 1e-300
         last[0] = float(np.max(np.abs(acc))) / ref
         if last[0] > 1e-9:

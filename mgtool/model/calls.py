@@ -114,7 +114,7 @@ class CompiledCalls:
         maps = self.__dict__.setdefault("_phase_k_maps", {})
         if len(s) not in maps:
             maps[len(s)] = f.map(len(s))
-        v = np.array(maps[len(s)](s[None, :], p.vector())).reshape(-1, len(s))
+        v = fast(maps[len(s)], self)(s[None, :], p.vector()).reshape(-1, len(s))
         out, i = [], 0
         for m in self.meshes:
             n = len(m.phases)

@@ -429,7 +429,7 @@ class HybridModel(CompiledCalls, ModeLogic):
         """
         pv = self._param_vector(p)
         if self._checks:
-            vals = np.array(self.f_checks(pv)).ravel()
+            vals = fast(self.f_checks, self)(pv).ravel()
             for c, v in zip(self._checks, vals):
                 c.test(float(v), self.name)
         loops = np.array(fast(self.f_loops, self)(pv)).ravel()
@@ -451,7 +451,7 @@ class HybridModel(CompiledCalls, ModeLogic):
 
         With ``check=False`` nothing is raised: the counts are the values as
         given (floats, ``z_b = teeth * r_b / r_a`` when not given)."""
-        g = np.array(self.f_gear(self._param_vector(p))).ravel().reshape(-1, 4) if self.meshes else []
+        g = fast(self.f_gear, self)(self._param_vector(p)).ravel().reshape(-1, 4) if self.meshes else []
         out = []
         for m, (r_a, r_b, z_a, z_b) in zip(self.meshes, g):
             z_b = None if m.teeth_b is None else float(z_b)
