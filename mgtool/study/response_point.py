@@ -91,10 +91,11 @@ def _harmonics(u, orders):
     """``(k, (cos(pi k u), sin(pi k u)))`` for the ``orders`` ``k``, by the
     angle-addition recurrence from ``cos(pi u)``, ``sin(pi u)``: two
     transcendental evaluations in the right-hand side instead of two per
-    order (the waterfall's 16 orders: 32; measured on paper_4dof, a
-    stiffness phase with the 41 quadratures took 2.4 ms against 1.4 ms
-    without them).  Rounding grows by ~k ulp, against the integration
-    tolerance's 1e-10."""
+    order (the waterfall's 16 orders: 32).  It saves little: a stiffness
+    phase of paper_4dof with the response's 41 quadratures took 2.42 ->
+    2.36 ms, against 1.40 ms with none (their cost is the larger system
+    CVODES solves, not the cosines).  Rounding grows by ~k ulp, against
+    the integration tolerance's 1e-10."""
     c1, s1 = ca.cos(ca.pi * u), ca.sin(ca.pi * u)
     c, s, out, want = c1, s1, [], set(orders)
     for k in range(1, max(orders) + 1):
