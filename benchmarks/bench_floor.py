@@ -14,20 +14,20 @@ Run from the repository root::
 
     python benchmarks/bench_floor.py [--repeat 5] [--sweep] [--critical]
 
-Figures (the issue's targets in brackets):
+Figures (the current targets in brackets; the first ones, met, in parentheses):
 
-* cold steady state at J_l = 3e-4 [<= 6] and 7.5e-3 (tooth separation) [<= 10]:
+* cold steady state at J_l = 3e-4 [<= 3] (<= 6) and 7.5e-3 (tooth separation) [<= 6] (<= 10):
   ``steady_state(model, p)`` from the static equilibrium, simulator compiled
   beforehand (the compile time is printed apart);
 * warm steady state from a neighbour 1 % away (its section state and
-  Jacobian) [<= 3]; and from the start a sweep step has (the parabola
+  Jacobian) [<= 2] (<= 3); and from the start a sweep step has (the parabola
   through the three points 1 % apart before it on its grid line, the
   sweep's predictor), for comparison;
 * ``MarginAnalysis(model).margins(p)``, cold [<= 8];
 * the post-processing of a sweep point on its steady state
   (``tspdr.evaluate`` and ``SteadyState.summary``), in ms [<= 2 ms];
-* ``--sweep``: the 400-point sweep, steady + margins, 2 workers [<= 1000];
-* ``--critical``: the full Table 2 search (``mgtool critical``) [<= 250];
+* ``--sweep``: the 400-point sweep, steady + margins, 2 workers [<= 500] (<= 1000);
+* ``--critical``: the full Table 2 search (``mgtool critical``) [<= 150] (<= 250);
 * the run-in (``method="run_in"``) for comparison.
 
 Timing.  In-process figures are measured in CPU time of this process
@@ -159,7 +159,7 @@ def main(argv=None):
         rows.append((name, t, t / fl.best, target))
         return out
 
-    for J, target in ((3e-4, 6), (7.5e-3, 10)):
+    for J, target in ((3e-4, 3), (7.5e-3, 6)):
         p = base.replace(J_l=J)
         ss = figure(f"cold steady state, J_l = {J:g}", J, lambda: steady_state(model, p, opts, simulator=sim),
                     target)
@@ -170,7 +170,7 @@ def main(argv=None):
         nb = steady_state(model, q, opts, simulator=sim)
         figure(f"warm steady state, J_l = {J:g} from {J * 1.01:g}", J,
                lambda: steady_state(model, p, opts, simulator=sim, start=nb.section_state(),
-                                    jacobian=nb.jacobian), 3)
+                                    jacobian=nb.jacobian), 2)
         # what a sweep step costs: the start predicted (sweep.point._predicted,
         # the parabola) from the three points 1 % apart before it on its line
         rec = None
@@ -215,10 +215,10 @@ def main(argv=None):
         def sweep():
             with tempfile.TemporaryDirectory() as d:
                 run_sweep(study, Path(d) / "bench.nc", workers=2, progress=False, checkpoint=0)
-        long_runs.append(("400-point sweep, steady + margins, 2 workers", sweep, 1000))
+        long_runs.append(("400-point sweep, steady + margins, 2 workers", sweep, 500))
     if args.critical:
         from mgtool.analysis.tspdr import critical_values
-        long_runs.append(("mgtool critical (full Table 2 search, 2 processes)", critical_values, 250))
+        long_runs.append(("mgtool critical (full Table 2 search, 2 processes)", critical_values, 150))
     fl = floors[3e-4]
     for name, run, target in long_runs:
         c1, w1 = fl.sample(args.floor_window)
