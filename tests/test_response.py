@@ -487,22 +487,20 @@ def test_order_harmonics_by_recurrence_match_cos_and_sin():
     assert [k for k, _ in _harmonics(u, (2, 4, 6))] == [2, 4, 6]
 
 
-def test_context_frame_is_cached_per_parameter_set_and_bounded(model):
-    """A curve's context gives the same frame (operating speed, section
-    coordinates, cycles) from its cache as computed afresh, a different
-    one for another parameter value, and keeps at most FRAMES_KEPT."""
+def test_context_frame_is_the_operating_point_of_each_parameter_set(model):
+    """A curve's context gives the frame (operating speed, section
+    coordinates, cycles) of the parameter set asked for, each value its own."""
     from mgtool.model.motor import operating_speed
     from mgtool.solve.options import SolverOptions
     from mgtool.study import response_point as rp
     base = ks.case(model, "A")
     ctx = rp.Context(model, base, "Omega", SolverOptions(), 1e-8)
-    values = np.linspace(1100.0, 2900.0, rp.FRAMES_KEPT + 3)
+    values = np.linspace(1100.0, 2900.0, 11)
     for v in values:
         p = ctx.params(v)
         w, coords, ncyc = ctx.frame(p)
         assert w == pytest.approx(operating_speed(model, p), rel=1e-15)
         assert ctx.frame(p)[0] == w and ncyc >= 1
-    assert len(ctx._frames) == rp.FRAMES_KEPT
     assert ctx.frame(ctx.params(values[0]))[0] == pytest.approx(operating_speed(model, ctx.params(values[0])))
 
 

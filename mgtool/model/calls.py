@@ -13,6 +13,7 @@ from .params import ParameterSet
 #: the 16-point Gauss-Legendre rule on [-1, 1] (nodes, weights) of the phases' mean stiffness
 _GAUSS16 = np.polynomial.legendre.leggauss(16)
 
+
 class CompiledCalls:
     """Evaluating a :class:`~mgtool.model.hybrid.HybridModel`'s compiled functions
     (a base of the model; it holds the functions)."""

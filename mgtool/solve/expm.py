@@ -23,6 +23,17 @@ _PADE13 = (64764752532480000., 32382376266240000., 7771770303897600., 1187353796
 _THETA13 = 5.371920351148152
 
 
+def _balance(c):
+    """The diagonal ``d`` of the similarity ``D^-1 A D`` that evens the row
+    and column sums of ``c`` (the largest magnitudes over a stack), 1 where
+    a row or column is zero."""
+    rows, cols = c.sum(axis=1), c.sum(axis=0)
+    d = np.ones(c.shape[-1])
+    ok = (rows > 0) & (cols > 0)
+    d[ok] = np.sqrt(rows[ok] / cols[ok])
+    return d
+
+
 def _expm_batch(A, t=None):
     """``expm(A_i t_i)`` of a stack ``A`` ``(k, n, n)`` (``t`` default 1).
 
@@ -39,11 +50,7 @@ def _expm_batch(A, t=None):
     if not np.all(np.isfinite(A)):
         raise FloatingPointError("a linearised stiffness phase is not finite")
     n = A.shape[-1]
-    c = np.max(np.abs(A), axis=0)
-    rows, cols = c.sum(axis=1), c.sum(axis=0)
-    d = np.ones(n)
-    ok = (rows > 0) & (cols > 0)
-    d[ok] = np.sqrt(rows[ok] / cols[ok])
+    d = _balance(np.max(np.abs(A), axis=0))
     B = A * d / d[:, None]  # D^-1 A D
     s = max(0, math.ceil(math.log2(max(float(np.max(np.abs(B).sum(axis=-2))), 1e-300) / _THETA13)))
     B = B / 2.0 ** s
@@ -76,7 +83,7 @@ def _ramp_terms(P, Q):
     ``expm([[P, Q, 0], [0, P, I], [0, 0, P]])`` (Van Loan 1978) give the
     integrals with weights ``u`` and 1.  (A Magnus series instead needs
     ``|A h| < pi``: the paper model's fast damped modes have ~200.)"""
-    k, n, _ = P.shape
+    n = P.shape[-1]
     big = np.max(np.abs(Q), axis=(1, 2)) > RAMP_CHANGE * np.max(np.abs(P), axis=(1, 2))
     E = np.empty_like(P)
     E[~big] = _expm_batch(P[~big])  # the ramps' expm(P) is the block exponential's (1, 1) block
@@ -137,11 +144,7 @@ def _expm_van_loan(P, Q):
     if not (np.all(np.isfinite(P)) and np.all(np.isfinite(Q))):
         raise FloatingPointError("a linearised stiffness phase is not finite")
     n = P.shape[-1]
-    c = np.max(np.abs(P), axis=0) + np.max(np.abs(Q), axis=0)
-    rows, cols = c.sum(axis=1), c.sum(axis=0)
-    d = np.ones(n)
-    ok = (rows > 0) & (cols > 0)
-    d[ok] = np.sqrt(rows[ok] / cols[ok])
+    d = _balance(np.max(np.abs(P), axis=0) + np.max(np.abs(Q), axis=0))
     Pb, Qb = P * d / d[:, None], Q * d / d[:, None]  # D^-1 (.) D; the identity block stays I
     eye = np.broadcast_to(np.eye(n), P.shape)
     # the 1-norm of the 3n x 3n matrix: its column sums, block column by block column

@@ -203,10 +203,6 @@ class Point:
         return out
 
 
-#: parameter sets whose frame a curve's context keeps
-FRAMES_KEPT = 8
-
-
 class Context:
     """What every point of one curve shares: the model, the base parameter
     set, the parameter, the solver options, the steady-state tolerance, the
@@ -224,19 +220,9 @@ class Context:
         return self.base.replace(**{self.param: float(value)})
 
     def frame(self, p):
-        """``(w, coords, section cycles)`` at a parameter set (the last few
-        kept: a continuation step asks for the same ones again and again,
-        and the motor's operating speed is a root search)."""
-        key = tuple(p.vector())
-        cache = self.__dict__.setdefault("_frames", {})
-        hit = cache.get(key)
-        if hit is None:
-            w = operating_speed(self.model, p)
-            hit = (w, SectionCoordinates(self.model, p), train_section_cycles(self.model, p, w))
-            if len(cache) >= FRAMES_KEPT:
-                cache.pop(next(iter(cache)))
-            cache[key] = hit
-        return hit
+        """``(w, coords, section cycles)`` at a parameter set."""
+        w = operating_speed(self.model, p)
+        return w, SectionCoordinates(self.model, p), train_section_cycles(self.model, p, w)
 
 
 def floquet_reading(mu) -> dict:

@@ -130,8 +130,6 @@ def save_figure(fig, path, **kw) -> None:
 STAGE_PREFIX = ".mgtool-staging-"
 
 
-
-
 def _clear_stale(folder: Path) -> None:
     """Staging folders left in ``folder`` by processes that have ended
     (killed before they could remove their own)."""

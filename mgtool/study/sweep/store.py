@@ -218,8 +218,6 @@ def lock_path(out: str | Path) -> Path:
     return out.with_name(out.name + ".lock")
 
 
-
-
 class StudyLock:
     """An exclusive lock on a study's output (``<out>.lock``, holding the PID).
 
