@@ -35,8 +35,18 @@ def die_with_parent(parent_pid: int | None = None, interval: float = 0.2) -> Non
     threading.Thread(target=watch, name="mgtool-parent-watch", daemon=True).start()
 
 
+#: seconds the workers of a stopped pool get, all together, to end on SIGTERM
+#: before they are killed: well inside the command's own grace after a
+#: signal (mgtool.cli.app, 5 s; at 5 s a worker each, a worker whose
+#: interruption a CasADi call swallowed kept the parent past it, and the
+#: run ended with nothing written)
+TERMINATE_WAIT = 1.0
+
+
 def stop_pool(ex):
-    """Cancel what has not started and end the worker processes now."""
+    """Cancel what has not started and end the worker processes now: SIGTERM,
+    and SIGKILL for those still running ``TERMINATE_WAIT`` s later (inside a
+    long point: its record is not wanted anyway)."""
     procs = list(getattr(ex, "_processes", {}).values())  # no public handle on the processes
     ex.shutdown(wait=False, cancel_futures=True)
     for p in procs:
@@ -44,13 +54,17 @@ def stop_pool(ex):
             p.terminate()
         except (OSError, AttributeError):
             pass
+    deadline = time.monotonic() + TERMINATE_WAIT
     for p in procs:
-        p.join(5)
-        if p.is_alive():  # inside a long point: its record is not wanted anyway
+        p.join(max(0.0, deadline - time.monotonic()))
+    for p in procs:
+        if p.is_alive():
             try:
                 p.kill()
             except (OSError, AttributeError):
                 pass
+    for p in procs:  # reaped
+        p.join(1.0)
 
 
 def pid_alive(pid: int) -> bool:
